@@ -1,0 +1,535 @@
+use super::tableau::*;
+use super::OdeSystem;
+
+/// Which embedded pair to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Dormand–Prince 5(4), 7 stages (FSAL), 4th-order dense output.
+    Dopri5,
+    /// Dormand–Prince 8(5,3), 12 stages (FSAL), 7th-order dense output (3 extra
+    /// stages, computed only when the dense output is asked for).
+    #[default]
+    Dop853,
+}
+
+impl Method {
+    /// The order used in the step-size exponent.
+    fn order(self) -> i32 {
+        match self {
+            Method::Dopri5 => 5,
+            Method::Dop853 => 8,
+        }
+    }
+}
+
+/// Integrator settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// The embedded pair.
+    pub method: Method,
+    /// Relative tolerance (dimensionless), > 0.
+    pub rtol: f64,
+    /// Absolute tolerance (units of the state), > 0.
+    pub atol: f64,
+    /// Largest step (s).
+    pub h_max: f64,
+    /// Hard cap on attempted steps in one `step` call (guards a stalled solve).
+    pub max_attempts: u32,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            method: Method::Dop853,
+            rtol: 1e-9,
+            atol: 1e-12,
+            h_max: f64::INFINITY,
+            max_attempts: 10_000,
+        }
+    }
+}
+
+/// Why a step could not be taken. The hybrid model turns these into outcomes.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum IntegrateError {
+    /// The step size fell below what `t` can resolve.
+    #[error("step size {h:e} too small at t = {t}")]
+    StepTooSmall { t: f64, h: f64 },
+    /// The state or its derivative became NaN or infinite and no smaller step helped.
+    #[error("non-finite state at t = {t}")]
+    NonFinite { t: f64 },
+    /// Too many rejected attempts in one step.
+    #[error("too many rejected steps at t = {t}")]
+    TooManyRejections { t: f64 },
+}
+
+/// Counters, for tests and benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    pub rhs_evals: u64,
+    pub accepted: u64,
+    pub rejected: u64,
+}
+
+/// Crossing direction of an event function `g`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// `g` goes from negative to non-negative.
+    Rising,
+    /// `g` goes from positive to non-positive.
+    Falling,
+    /// Either.
+    Either,
+}
+
+impl Direction {
+    /// Whether `g` crossed zero in this direction between `g0` (step start) and `g1`
+    /// (step end). A start exactly at zero does not count: the event happened there
+    /// already (or the phase just started on it).
+    pub fn crossed(self, g0: f64, g1: f64) -> bool {
+        match self {
+            Direction::Rising => g0 < 0.0 && g1 >= 0.0,
+            Direction::Falling => g0 > 0.0 && g1 <= 0.0,
+            Direction::Either => (g0 < 0.0 && g1 >= 0.0) || (g0 > 0.0 && g1 <= 0.0),
+        }
+    }
+}
+
+// Hairer's controller constants.
+const SAFE: f64 = 0.9;
+const DP5_BETA: f64 = 0.04;
+const DP5_FAC_MIN: f64 = 0.2;
+const DP5_FAC_MAX: f64 = 10.0;
+const DP8_BETA: f64 = 0.0;
+const DP8_FAC_MIN: f64 = 0.333;
+const DP8_FAC_MAX: f64 = 6.0;
+/// Illinois iterations: bisection-like halving of the bracket at worst, so 200
+/// iterations reach machine precision from any bracket.
+const ROOT_MAX_ITER: usize = 200;
+
+/// An adaptive embedded Runge–Kutta solver with dense output over its last step.
+#[derive(Clone, Debug)]
+pub struct Solver<const N: usize> {
+    opts: Options,
+    t: f64,
+    y: [f64; N],
+    f: [f64; N],
+    h: f64,
+    facold: f64,
+    // the last accepted step [t0, t0 + h_last]
+    t0: f64,
+    y0: [f64; N],
+    h_last: f64,
+    k: [[f64; N]; 16],
+    dense: [[f64; N]; 7],
+    dense_ready: bool,
+    stats: Stats,
+}
+
+impl<const N: usize> Solver<N> {
+    /// Starts at `(t, y)`, choosing the first step by Hairer's `hinit`.
+    pub fn new<S: OdeSystem<N>>(sys: &S, opts: Options, t: f64, y: [f64; N]) -> Self {
+        let mut s = Solver {
+            opts,
+            t,
+            y,
+            f: [0.0; N],
+            h: 0.0,
+            facold: 1e-4,
+            t0: t,
+            y0: y,
+            h_last: 0.0,
+            k: [[0.0; N]; 16],
+            dense: [[0.0; N]; 7],
+            dense_ready: false,
+            stats: Stats::default(),
+        };
+        s.restart(sys, t, y);
+        s
+    }
+
+    /// Restarts from `(t, y)` (after an event, possibly with another right-hand
+    /// side). The step size is chosen afresh by `hinit`, so the continuation does
+    /// not depend on how the previous phase ended.
+    pub fn restart<S: OdeSystem<N>>(&mut self, sys: &S, t: f64, y: [f64; N]) {
+        self.t = t;
+        self.y = y;
+        sys.rhs(t, &self.y, &mut self.f);
+        self.stats.rhs_evals += 1;
+        self.t0 = t;
+        self.y0 = y;
+        self.h_last = 0.0;
+        self.facold = 1e-4;
+        self.dense_ready = false;
+        self.h = self.initial_step(sys);
+    }
+
+    /// Current time.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// Current state.
+    pub fn y(&self) -> &[f64; N] {
+        &self.y
+    }
+    /// `f(t, y)` at the current point.
+    pub fn dy(&self) -> &[f64; N] {
+        &self.f
+    }
+    /// Start of the last accepted step.
+    pub fn t_prev(&self) -> f64 {
+        self.t0
+    }
+    /// State at the start of the last accepted step.
+    pub fn y_prev(&self) -> &[f64; N] {
+        &self.y0
+    }
+    /// The step size the controller proposes next.
+    pub fn next_step_size(&self) -> f64 {
+        self.h
+    }
+    /// Counters.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+    /// The settings.
+    pub fn options(&self) -> &Options {
+        &self.opts
+    }
+
+    fn sk(&self, a: f64, b: f64) -> f64 {
+        self.opts.atol + self.opts.rtol * a.abs().max(b.abs())
+    }
+
+    /// Hairer's starting step (HINIT in dopri5.f / dop853.f).
+    fn initial_step<S: OdeSystem<N>>(&mut self, sys: &S) -> f64 {
+        let mut dnf = 0.0;
+        let mut dny = 0.0;
+        for i in 0..N {
+            let sk = self.opts.atol + self.opts.rtol * self.y[i].abs();
+            dnf += (self.f[i] / sk).powi(2);
+            dny += (self.y[i] / sk).powi(2);
+        }
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
+        h = h.min(self.opts.h_max);
+        let mut y1 = [0.0; N];
+        for i in 0..N {
+            y1[i] = self.y[i] + h * self.f[i];
+        }
+        let mut f1 = [0.0; N];
+        sys.rhs(self.t + h, &y1, &mut f1);
+        self.stats.rhs_evals += 1;
+        let mut der2 = 0.0;
+        for i in 0..N {
+            let sk = self.opts.atol + self.opts.rtol * self.y[i].abs();
+            der2 += ((f1[i] - self.f[i]) / sk).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        let der12 = der2.abs().max(dnf.sqrt());
+        let h1 = if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(1.0 / self.opts.method.order() as f64)
+        };
+        let h = (100.0 * h).min(h1).min(self.opts.h_max);
+        if h.is_finite() && h > 0.0 {
+            h
+        } else {
+            1e-6
+        }
+    }
+
+    /// Takes one accepted step (retrying with smaller steps on rejection).
+    pub fn step<S: OdeSystem<N>>(&mut self, sys: &S) -> Result<(), IntegrateError> {
+        let (beta, fac_min, fac_max) = match self.opts.method {
+            Method::Dopri5 => (DP5_BETA, DP5_FAC_MIN, DP5_FAC_MAX),
+            Method::Dop853 => (DP8_BETA, DP8_FAC_MIN, DP8_FAC_MAX),
+        };
+        let expo = 1.0 / self.opts.method.order() as f64 - beta * 0.75;
+        let mut rejected_before = false;
+        let mut y_new = [0.0; N];
+        for _ in 0..self.opts.max_attempts {
+            let h = self.h.min(self.opts.h_max);
+            if !(h > 0.0) || self.t + h == self.t || h < 1e-14 * self.t.abs().max(1.0) {
+                return Err(IntegrateError::StepTooSmall { t: self.t, h });
+            }
+            let err = match self.opts.method {
+                Method::Dopri5 => self.attempt_dp5(sys, h, &mut y_new),
+                Method::Dop853 => self.attempt_dp8(sys, h, &mut y_new),
+            };
+            if err.is_finite() && err <= 1.0 {
+                // accept
+                let fac11 = err.powf(expo);
+                let fac =
+                    (fac11 / self.facold.powf(beta) / SAFE).clamp(1.0 / fac_max, 1.0 / fac_min);
+                let mut h_new = h / fac;
+                if rejected_before {
+                    h_new = h_new.min(h);
+                }
+                self.facold = err.max(1e-4);
+                self.t0 = self.t;
+                self.y0 = self.y;
+                self.h_last = h;
+                self.t += h;
+                self.y = y_new;
+                self.f = match self.opts.method {
+                    Method::Dopri5 => self.k[6],
+                    Method::Dop853 => self.k[12],
+                };
+                self.dense_ready = false;
+                self.h = h_new;
+                self.stats.accepted += 1;
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            rejected_before = true;
+            if err.is_finite() {
+                let fac11 = err.powf(expo);
+                self.h = h / (fac11 / SAFE).min(1.0 / fac_min);
+            } else {
+                self.h = h * 0.1;
+                if self.h < 1e-14 * self.t.abs().max(1.0) {
+                    return Err(IntegrateError::NonFinite { t: self.t });
+                }
+            }
+        }
+        Err(IntegrateError::TooManyRejections { t: self.t })
+    }
+
+    fn attempt_dp5<S: OdeSystem<N>>(&mut self, sys: &S, h: f64, y_new: &mut [f64; N]) -> f64 {
+        self.k[0] = self.f;
+        let mut ys = [0.0; N];
+        for s in 1..7 {
+            for i in 0..N {
+                let mut acc = 0.0;
+                for j in 0..s {
+                    acc += DP5_A[s][j] * self.k[j][i];
+                }
+                ys[i] = self.y[i] + h * acc;
+            }
+            let mut ks = [0.0; N];
+            sys.rhs(self.t + DP5_C[s] * h, &ys, &mut ks);
+            self.k[s] = ks;
+        }
+        self.stats.rhs_evals += 6;
+        // stage 6 was evaluated at y_new (FSAL): ys holds y_new
+        *y_new = ys;
+        let mut err = 0.0;
+        for i in 0..N {
+            let mut e = 0.0;
+            for j in 0..7 {
+                e += DP5_E[j] * self.k[j][i];
+            }
+            let sk = self.sk(self.y[i], y_new[i]);
+            err += (h * e / sk).powi(2);
+        }
+        let err = (err / N as f64).sqrt();
+        if y_new.iter().all(|v| v.is_finite()) {
+            err
+        } else {
+            f64::NAN
+        }
+    }
+
+    fn attempt_dp8<S: OdeSystem<N>>(&mut self, sys: &S, h: f64, y_new: &mut [f64; N]) -> f64 {
+        self.k[0] = self.f;
+        let mut ys = [0.0; N];
+        for s in 1..DP8_STAGES {
+            for i in 0..N {
+                let mut acc = 0.0;
+                for j in 0..s {
+                    acc += DP8_A[s][j] * self.k[j][i];
+                }
+                ys[i] = self.y[i] + h * acc;
+            }
+            let mut ks = [0.0; N];
+            sys.rhs(self.t + DP8_C[s] * h, &ys, &mut ks);
+            self.k[s] = ks;
+        }
+        for i in 0..N {
+            let mut acc = 0.0;
+            for j in 0..DP8_STAGES {
+                acc += DP8_A[12][j] * self.k[j][i];
+            }
+            y_new[i] = self.y[i] + h * acc;
+        }
+        let mut k12 = [0.0; N];
+        sys.rhs(self.t + h, y_new, &mut k12);
+        self.k[12] = k12;
+        self.stats.rhs_evals += 12;
+        let mut err5 = 0.0;
+        let mut err3 = 0.0;
+        for i in 0..N {
+            let sk = self.sk(self.y[i], y_new[i]);
+            let mut e3 = 0.0;
+            let mut e5 = 0.0;
+            for j in 0..DP8_STAGES {
+                e3 += DP8_E3[j] * self.k[j][i];
+                e5 += DP8_E5[j] * self.k[j][i];
+            }
+            err3 += (e3 / sk).powi(2);
+            err5 += (e5 / sk).powi(2);
+        }
+        if !y_new.iter().all(|v| v.is_finite()) || !k12.iter().all(|v| v.is_finite()) {
+            return f64::NAN;
+        }
+        let mut deno = err5 + 0.01 * err3;
+        if deno <= 0.0 {
+            deno = 1.0;
+        }
+        h.abs() * err5 * (1.0 / (N as f64 * deno)).sqrt()
+    }
+
+    fn prepare_dense<S: OdeSystem<N>>(&mut self, sys: &S) {
+        if self.dense_ready {
+            return;
+        }
+        let h = self.h_last;
+        let (y0, y1, f0, f1) = (self.y0, self.y, self.k[0], self.f);
+        match self.opts.method {
+            Method::Dopri5 => {
+                for i in 0..N {
+                    let ydiff = y1[i] - y0[i];
+                    let bspl = h * f0[i] - ydiff;
+                    self.dense[0][i] = y0[i];
+                    self.dense[1][i] = ydiff;
+                    self.dense[2][i] = bspl;
+                    self.dense[3][i] = ydiff - h * f1[i] - bspl;
+                    let mut acc = 0.0;
+                    for j in 0..7 {
+                        acc += DP5_D[j] * self.k[j][i];
+                    }
+                    self.dense[4][i] = h * acc;
+                }
+            }
+            Method::Dop853 => {
+                let mut ys = [0.0; N];
+                for s in 13..16 {
+                    for i in 0..N {
+                        let mut acc = 0.0;
+                        for j in 0..s {
+                            acc += DP8_A[s][j] * self.k[j][i];
+                        }
+                        ys[i] = y0[i] + h * acc;
+                    }
+                    let mut ks = [0.0; N];
+                    sys.rhs(self.t0 + DP8_C[s] * h, &ys, &mut ks);
+                    self.k[s] = ks;
+                }
+                self.stats.rhs_evals += 3;
+                for i in 0..N {
+                    let dy = y1[i] - y0[i];
+                    self.dense[0][i] = dy;
+                    self.dense[1][i] = h * f0[i] - dy;
+                    self.dense[2][i] = 2.0 * dy - h * (f1[i] + f0[i]);
+                    for r in 0..4 {
+                        let mut acc = 0.0;
+                        for j in 0..16 {
+                            acc += DP8_D[r][j] * self.k[j][i];
+                        }
+                        self.dense[3 + r][i] = h * acc;
+                    }
+                }
+            }
+        }
+        self.dense_ready = true;
+    }
+
+    /// The dense-output state at `t` within the last accepted step
+    /// `[t_prev, t]` (extrapolates, less accurately, outside it).
+    pub fn dense<S: OdeSystem<N>>(&mut self, sys: &S, t: f64) -> [f64; N] {
+        if self.h_last == 0.0 {
+            return self.y;
+        }
+        if t == self.t {
+            return self.y;
+        }
+        self.prepare_dense(sys);
+        let x = (t - self.t0) / self.h_last;
+        let x1 = 1.0 - x;
+        let d = &self.dense;
+        let mut out = [0.0; N];
+        match self.opts.method {
+            Method::Dopri5 => {
+                for i in 0..N {
+                    out[i] =
+                        d[0][i] + x * (d[1][i] + x1 * (d[2][i] + x * (d[3][i] + x1 * d[4][i])));
+                }
+            }
+            Method::Dop853 => {
+                for i in 0..N {
+                    let p = d[5][i] + x * d[6][i];
+                    let p = d[4][i] + x1 * p;
+                    let p = d[3][i] + x * p;
+                    let p = d[2][i] + x1 * p;
+                    let p = d[1][i] + x * p;
+                    let p = d[0][i] + x1 * p;
+                    out[i] = self.y0[i] + x * p;
+                }
+            }
+        }
+        out
+    }
+
+    /// Locates a zero of `g(t, y(t))` inside the last step by the Illinois method
+    /// on the dense output, given `g0 = g` at the step start and `g1` at its end,
+    /// of opposite signs (or `g1 == 0`). Returns the time and the dense state there.
+    /// `g` gets the interpolated state; it may evaluate the right-hand side.
+    pub fn locate<S: OdeSystem<N>, G: FnMut(f64, &[f64; N]) -> f64>(
+        &mut self,
+        sys: &S,
+        g0: f64,
+        g1: f64,
+        mut g: G,
+    ) -> (f64, [f64; N]) {
+        let (mut a, mut b) = (self.t0, self.t);
+        let (mut ga, mut gb) = (g0, g1);
+        if gb == 0.0 {
+            return (b, self.y);
+        }
+        let mut side = 0i8;
+        let mut best = (b, self.y);
+        for _ in 0..ROOT_MAX_ITER {
+            let tol = 4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300);
+            if (b - a).abs() <= tol {
+                break;
+            }
+            let mut c = (a * gb - b * ga) / (gb - ga);
+            if !(c > a.min(b) && c < a.max(b)) {
+                c = 0.5 * (a + b);
+            }
+            let yc = self.dense(sys, c);
+            let gc = g(c, &yc);
+            if gc == 0.0 || !gc.is_finite() {
+                best = (c, yc);
+                return best;
+            }
+            if (gc > 0.0) == (gb > 0.0) {
+                // c replaces b; a stays
+                b = c;
+                gb = gc;
+                best = (c, yc);
+                if side == 1 {
+                    ga *= 0.5;
+                }
+                side = 1;
+            } else {
+                a = c;
+                ga = gc;
+                if side == -1 {
+                    gb *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        // the end of the bracket on the far side of the root (g has crossed)
+        if best.0 != b {
+            best = (b, self.dense(sys, b));
+        }
+        best
+    }
+}
