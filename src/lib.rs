@@ -9,3 +9,5 @@
 
 pub mod integrate;
 pub mod model;
+pub mod jobs;
+pub mod api;

@@ -1,1 +1,164 @@
-fn main() {}
+//! The `biandan` program: configuration, telemetry, start.
+
+use anyhow::{bail, Context};
+use biandan::api::{self, AppState, HttpSettings};
+use biandan::jobs::{JobSystem, Settings, SqliteStore};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Parser, Debug)]
+#[command(name = "biandan", version, about = "扁担 — running with a suspended load, as a web service")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    serve: ServeArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Serve the API (the default).
+    Serve(ServeArgs),
+    /// Print the OpenAPI document (JSON) that the server serves.
+    Spec,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum LogFormat {
+    Human,
+    Json,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, env = "BIANDAN_LISTEN", default_value = "127.0.0.1:8080")]
+    listen: SocketAddr,
+    /// Directory of the embedded SQLite store.
+    #[arg(long, env = "BIANDAN_DATA_DIR", default_value = "./data")]
+    data_dir: PathBuf,
+    /// Worker threads (jobs run at once). Default: the number of cores.
+    #[arg(long, env = "BIANDAN_WORKERS")]
+    workers: Option<usize>,
+    /// A shared PostgreSQL store for several instances (postgres://…).
+    #[arg(long, env = "BIANDAN_DATABASE_URL")]
+    database_url: Option<String>,
+    /// Most queued jobs; beyond it submissions answer 503.
+    #[arg(long, env = "BIANDAN_QUEUE_CAPACITY", default_value_t = 1024)]
+    queue_capacity: u64,
+    /// Longest a job may run (s).
+    #[arg(long, env = "BIANDAN_JOB_TIME_LIMIT", default_value_t = 300)]
+    job_time_limit: u64,
+    /// How long finished jobs are kept (hours).
+    #[arg(long, env = "BIANDAN_RETENTION_HOURS", default_value_t = 24)]
+    retention_hours: u64,
+    /// Grace period for running jobs at shutdown (s).
+    #[arg(long, env = "BIANDAN_SHUTDOWN_GRACE", default_value_t = 10)]
+    shutdown_grace: u64,
+    /// Request body limit (bytes).
+    #[arg(long, env = "BIANDAN_BODY_LIMIT", default_value_t = 1 << 20)]
+    body_limit: usize,
+    /// Allowed CORS origin (repeat for several); none: CORS off.
+    #[arg(long = "cors-origin", env = "BIANDAN_CORS_ORIGINS", value_delimiter = ',')]
+    cors_origins: Vec<String>,
+    /// Log format.
+    #[arg(long, env = "BIANDAN_LOG_FORMAT", value_enum, default_value = "human")]
+    log_format: LogFormat,
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Spec) => {
+            print!("{}", api::openapi_json());
+            Ok(())
+        }
+        Some(Command::Serve(args)) => serve(args),
+        None => serve(cli.serve),
+    }
+}
+
+fn init_logs(format: LogFormat) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=info"));
+    let b = tracing_subscriber::fmt().with_env_filter(filter).with_target(false);
+    match format {
+        LogFormat::Human => b.init(),
+        LogFormat::Json => b.json().flatten_event(true).with_current_span(true).init(),
+    }
+}
+
+fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    init_logs(args.log_format);
+    if args.database_url.is_some() {
+        bail!("--database-url: the shared PostgreSQL store is not available in this version; use the embedded store (--data-dir)");
+    }
+    let workers = args.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2));
+    if workers == 0 || workers > 1024 {
+        bail!("--workers must be in [1, 1024], got {workers}");
+    }
+    if args.queue_capacity == 0 {
+        bail!("--queue-capacity must be at least 1");
+    }
+    let settings = Settings {
+        workers,
+        queue_capacity: args.queue_capacity,
+        job_time_limit: Duration::from_secs(args.job_time_limit.max(1)),
+        retention: Duration::from_secs(args.retention_hours * 3600),
+        shutdown_grace: Duration::from_secs(args.shutdown_grace),
+    };
+    let http = HttpSettings { body_limit: args.body_limit, cors_origins: args.cors_origins.clone(), ..HttpSettings::default() };
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start the runtime")?;
+    rt.block_on(async move {
+        let store = SqliteStore::open(&args.data_dir)
+            .await
+            .with_context(|| format!("cannot open the store in {}", args.data_dir.display()))?;
+        let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings.clone()).await?;
+        let app = api::app(AppState { jobs: jobs.clone() }, &http);
+        let listener = tokio::net::TcpListener::bind(args.listen)
+            .await
+            .with_context(|| format!("cannot listen on {}", args.listen))?;
+        let local = listener.local_addr()?;
+        tracing::info!(addr = %local, workers, data_dir = %args.data_dir.display(), "biandan listening");
+        // for scripts that start us on port 0
+        println!("listening on http://{local}");
+        let grace = settings.shutdown_grace;
+        let j = jobs.clone();
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                shutdown_signal().await;
+                tracing::info!("shutting down: new jobs are refused, running jobs get {} s", grace.as_secs());
+                tokio::spawn(async move {
+                    tokio::time::sleep(grace + Duration::from_secs(2)).await;
+                    tracing::warn!("connections still open after the grace period; exiting");
+                    std::process::exit(0);
+                });
+                j.shutdown().await;
+            })
+            .await
+            .context("server error")?;
+        tracing::info!("stopped");
+        Ok(())
+    })
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
+}

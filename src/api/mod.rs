@@ -1,0 +1,147 @@
+//! HTTP: routes, request/response types (serde + utoipa), the one error type
+//! that maps to HTTP, and the OpenAPI document.
+
+pub mod error;
+pub mod exec;
+pub mod model_dto;
+pub mod routes;
+pub mod types;
+
+use crate::jobs::JobSystem;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{header, HeaderValue, Method, Request, StatusCode};
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::get;
+use axum::Router;
+use std::sync::Arc;
+use std::time::Duration;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::TraceLayer;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+/// Shared handler state.
+#[derive(Clone)]
+pub struct AppState {
+    pub jobs: JobSystem,
+}
+
+/// HTTP settings.
+#[derive(Clone, Debug)]
+pub struct HttpSettings {
+    /// Request body limit (bytes).
+    pub body_limit: usize,
+    /// Whole-request timeout.
+    pub request_timeout: Duration,
+    /// Origins allowed by CORS; empty: CORS off.
+    pub cors_origins: Vec<String>,
+}
+
+impl Default for HttpSettings {
+    fn default() -> Self {
+        HttpSettings { body_limit: 1 << 20, request_timeout: Duration::from_secs(75), cors_origins: vec![] }
+    }
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "biandan",
+        description = "Running with a suspended load (Potwar 2013): simulations, periodic gaits, sweeps and bamboo pole design, as jobs. SI units; angles in degrees where a name ends in `_deg`.",
+        license(name = "MIT OR Apache-2.0")
+    ),
+    tags(
+        (name = "jobs", description = "Queue a computation, then read or cancel it"),
+        (name = "reference", description = "Presets and materials"),
+        (name = "operations", description = "Health and readiness")
+    )
+)]
+struct ApiDoc;
+
+fn api_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(routes::post_simulation))
+        .routes(routes!(routes::get_job, routes::delete_job))
+        .routes(routes!(routes::list_jobs))
+        .routes(routes!(routes::list_presets))
+        .routes(routes!(routes::healthz))
+        .routes(routes!(routes::readyz))
+}
+
+/// The OpenAPI document the server serves (and `biandan spec` prints).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    api_router().split_for_parts().1
+}
+
+/// The spec as pretty JSON with a trailing newline.
+pub fn openapi_json() -> String {
+    let mut s = openapi().to_pretty_json().expect("the spec serializes");
+    s.push('\n');
+    s
+}
+
+async fn not_found() -> error::ApiError {
+    error::ApiError::NotFound("no such route".into())
+}
+
+async fn method_not_allowed() -> error::ApiError {
+    error::ApiError::MethodNotAllowed
+}
+
+async fn index() -> Response {
+    let mut r = Html(include_str!("../../static/index.html")).into_response();
+    r.headers_mut().insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    r
+}
+
+/// The whole application.
+pub fn app(state: AppState, http: &HttpSettings) -> Router {
+    let (api, spec) = api_router().split_for_parts();
+    let spec_json = Arc::new(openapi_json());
+    let swagger: Router<AppState> =
+        Router::from(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi-docs.json", spec.clone()));
+    let mut router = api
+        .route(
+            "/openapi.json",
+            get(move || {
+                let s = spec_json.clone();
+                async move { ([(header::CONTENT_TYPE, "application/json")], s.as_str().to_owned()) }
+            }),
+        )
+        .route("/", get(index))
+        .merge(swagger)
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .with_state(state)
+        .layer(DefaultBodyLimit::max(http.body_limit))
+        .layer(CompressionLayer::new().gzip(true))
+        .layer(TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, http.request_timeout))
+        .layer(
+            TraceLayer::new_for_http().make_span_with(|req: &Request<_>| {
+                let id = req
+                    .extensions()
+                    .get::<RequestId>()
+                    .and_then(|r| r.header_value().to_str().ok())
+                    .unwrap_or("-")
+                    .to_owned();
+                tracing::info_span!("request", request_id = %id, method = %req.method(), uri = %req.uri())
+            }),
+        )
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid));
+    if !http.cors_origins.is_empty() {
+        let origins: Vec<HeaderValue> = http.cors_origins.iter().filter_map(|o| HeaderValue::from_str(o).ok()).collect();
+        router = router.layer(
+            CorsLayer::new()
+                .allow_origin(AllowOrigin::list(origins))
+                .allow_methods([Method::GET, Method::POST, Method::DELETE])
+                .allow_headers([header::CONTENT_TYPE, header::HeaderName::from_static("prefer")])
+                .expose_headers([header::LOCATION, header::RETRY_AFTER]),
+        );
+    }
+    router
+}

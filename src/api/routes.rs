@@ -1,0 +1,249 @@
+//! The handlers.
+
+use super::error::{ApiError, ApiJson, Problem};
+use super::exec;
+use super::model_dto::{ModelDto, PresetName};
+use super::types::*;
+use super::AppState;
+use crate::jobs::{JobKind, ListFilter};
+use crate::model::Preset;
+use axum::extract::rejection::{PathRejection, QueryRejection};
+use axum::extract::{Path, Query, State};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::Deserialize;
+use std::time::Duration;
+use utoipa::IntoParams;
+
+/// `Prefer: wait=N` (RFC 7240), N capped at 60 s.
+fn prefer_wait(headers: &HeaderMap) -> Option<Duration> {
+    for v in headers.get_all("prefer") {
+        let Ok(s) = v.to_str() else { continue };
+        for pref in s.split([',', ';']) {
+            let pref = pref.trim();
+            if let Some(n) = pref.strip_prefix("wait=") {
+                if let Ok(n) = n.trim().parse::<u64>() {
+                    return Some(Duration::from_secs(n.min(limits::MAX_WAIT_S)));
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Validates, enqueues, and answers 202 (or 201 after `Prefer: wait`).
+async fn submit(state: &AppState, kind: JobKind, body: serde_json::Value, headers: &HeaderMap) -> Result<Response, ApiError> {
+    let normalized = exec::normalize(kind, &body)?;
+    let rec = state.jobs.submit(kind, &normalized).await?;
+    let id = rec.id.clone();
+    let mut rec = rec;
+    let mut status = StatusCode::ACCEPTED;
+    if let Some(wait) = prefer_wait(headers) {
+        if let Some(r) = state.jobs.wait(&id, wait).await? {
+            if r.status.is_terminal() {
+                status = StatusCode::CREATED;
+            }
+            rec = r;
+        }
+    }
+    let location = format!("/v1/jobs/{id}");
+    let mut resp = (status, Json(JobDto::from(rec))).into_response();
+    if let Ok(v) = HeaderValue::from_str(&location) {
+        resp.headers_mut().insert(header::LOCATION, v);
+    }
+    if status == StatusCode::CREATED {
+        resp.headers_mut().insert("preference-applied", HeaderValue::from_static("wait"));
+    }
+    Ok(resp)
+}
+
+/// Simulate strides of the model.
+///
+/// Validates the request (422 naming the field), queues a simulation job and
+/// answers 202 with `Location`. With `Prefer: wait=N` (N ≤ 60) waits and answers
+/// 201 with the finished job, or 202 when N runs out.
+#[utoipa::path(
+    post,
+    path = "/v1/simulations",
+    tag = "jobs",
+    request_body = SimulationRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60) for the result")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_simulation(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<SimulationRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::Simulation, body, &headers).await
+}
+
+fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
+    let Path(id) = p.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
+    if uuid::Uuid::parse_str(&id).is_err() {
+        return Err(ApiError::NotFound(format!("no job {id}")));
+    }
+    Ok(id)
+}
+
+/// One job.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}",
+    tag = "jobs",
+    params(("id" = String, Path, description = "Job id (UUID)")),
+    responses(
+        (status = 200, description = "The job", body = JobDto),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_job(State(state): State<AppState>, id: Result<Path<String>, PathRejection>) -> Result<Json<JobDto>, ApiError> {
+    let id = parse_id(id)?;
+    let rec = state.jobs.get(&id).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    Ok(Json(rec.into()))
+}
+
+/// Cancel a job.
+///
+/// A queued job is cancelled at once; a running one at its next checkpoint
+/// (within 1 s). Cancelling a cancelled job again answers 200; a job that
+/// succeeded or failed answers 409.
+#[utoipa::path(
+    delete,
+    path = "/v1/jobs/{id}",
+    tag = "jobs",
+    params(("id" = String, Path, description = "Job id (UUID)")),
+    responses(
+        (status = 200, description = "Cancelled", body = JobDto),
+        (status = 202, description = "Cancellation requested; still running", body = JobDto),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_job(State(state): State<AppState>, id: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
+    let id = parse_id(id)?;
+    let rec = state.jobs.get(&id).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    if matches!(rec.status, crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed) {
+        return Err(ApiError::Conflict(format!("job {id} already {}", rec.status.as_str())));
+    }
+    let rec = state.jobs.cancel(&id, Duration::from_millis(1500)).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let code = match rec.status {
+        crate::jobs::JobStatus::Cancelled => StatusCode::OK,
+        crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed => {
+            return Err(ApiError::Conflict(format!("job {id} finished before it could be cancelled")))
+        }
+        _ => StatusCode::ACCEPTED,
+    };
+    Ok((code, Json(JobDto::from(rec))).into_response())
+}
+
+/// Filters of `GET /v1/jobs`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListQuery {
+    /// Only this kind.
+    pub kind: Option<KindDto>,
+    /// Only this status.
+    pub status: Option<StatusDto>,
+    /// Page size, 1–200. Default 50.
+    #[param(minimum = 1, maximum = 200)]
+    pub limit: Option<u32>,
+    /// From a previous page's `next_cursor`.
+    pub cursor: Option<String>,
+}
+
+/// Jobs, newest first.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs",
+    tag = "jobs",
+    params(ListQuery),
+    responses(
+        (status = 200, description = "A page of jobs", body = JobPage),
+        (status = 400, description = "Bad filter or cursor", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_jobs(State(state): State<AppState>, q: Result<Query<ListQuery>, QueryRejection>) -> Result<Json<JobPage>, ApiError> {
+    let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
+    let limit = q.limit.unwrap_or(50);
+    if !(1..=200).contains(&limit) {
+        return Err(ApiError::BadRequest(format!("limit must be in [1, 200], got {limit}"), vec![]));
+    }
+    let before_seq = match q.cursor.as_deref() {
+        None | Some("") => None,
+        Some(c) => Some(c.parse::<i64>().ok().filter(|v| *v > 0).ok_or_else(|| ApiError::BadRequest("invalid cursor".into(), vec![]))?),
+    };
+    let filter = ListFilter { kind: q.kind.map(Into::into), status: q.status.map(Into::into), before_seq, limit: limit + 1 };
+    let mut recs = state.jobs.store().list(&filter).await?;
+    let next_cursor = if recs.len() > limit as usize {
+        recs.truncate(limit as usize);
+        recs.last().map(|r| r.seq.to_string())
+    } else {
+        None
+    };
+    let jobs = recs
+        .into_iter()
+        .map(|mut r| {
+            state.jobs.live(&mut r);
+            r.into()
+        })
+        .collect();
+    Ok(Json(JobPage { jobs, next_cursor }))
+}
+
+/// The parameter presets (the thesis's tables).
+#[utoipa::path(get, path = "/v1/presets", tag = "reference", responses((status = 200, body = Vec<PresetDto>)))]
+pub async fn list_presets() -> Json<Vec<PresetDto>> {
+    Json(
+        Preset::ALL
+            .into_iter()
+            .map(|p| {
+                let m = ModelDto { preset: Some(PresetName::from_preset(p)), ..ModelDto::default() };
+                let params = p.params();
+                PresetDto { name: p.name().into(), source: p.source().into(), model: m.resolved(&params) }
+            })
+            .collect(),
+    )
+}
+
+/// Liveness.
+#[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, body = Health)))]
+pub async fn healthz() -> Json<Health> {
+    Json(Health { status: "ok".into() })
+}
+
+/// Readiness: the store answers and the queue is not full.
+#[utoipa::path(
+    get,
+    path = "/readyz",
+    tag = "operations",
+    responses((status = 200, body = Health), (status = 503, body = Health))
+)]
+pub async fn readyz(State(state): State<AppState>) -> Response {
+    let status = if !state.jobs.accepting() {
+        Err("shutting down")
+    } else {
+        match state.jobs.queue_full().await {
+            Ok(false) => Ok(()),
+            Ok(true) => Err("queue full"),
+            Err(_) => Err("store unreachable"),
+        }
+    };
+    match status {
+        Ok(()) => (StatusCode::OK, Json(Health { status: "ok".into() })).into_response(),
+        Err(why) => (StatusCode::SERVICE_UNAVAILABLE, Json(Health { status: why.into() })).into_response(),
+    }
+}

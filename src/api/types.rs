@@ -1,0 +1,341 @@
+//! Request and response types of the job routes.
+
+use super::error::Problem;
+use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
+use crate::jobs::{JobKind, JobRecord, JobStatus};
+use crate::model::{Summary, Trajectory};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use utoipa::ToSchema;
+
+/// Limits (documented in the README and the spec).
+pub mod limits {
+    /// Most strides in one simulation.
+    pub const MAX_STRIDES: u32 = 20_000;
+    /// Highest trajectory sample rate (Hz).
+    pub const MAX_SAMPLE_HZ: f64 = 10_000.0;
+    /// Most trajectory samples kept (the rest are cut, `trajectory_truncated`).
+    pub const MAX_SAMPLES: usize = 200_000;
+    /// Tolerance range (relative).
+    pub const MIN_TOLERANCE: f64 = 1e-13;
+    pub const MAX_TOLERANCE: f64 = 1e-3;
+    /// `Prefer: wait=N` at most (s).
+    pub const MAX_WAIT_S: u64 = 60;
+}
+
+/// A job kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum KindDto {
+    Simulation,
+    FixedPoint,
+    Sweep,
+    Continuation,
+    Basin,
+    PoleDesign,
+}
+
+impl From<JobKind> for KindDto {
+    fn from(k: JobKind) -> Self {
+        match k {
+            JobKind::Simulation => KindDto::Simulation,
+            JobKind::FixedPoint => KindDto::FixedPoint,
+            JobKind::Sweep => KindDto::Sweep,
+            JobKind::Continuation => KindDto::Continuation,
+            JobKind::Basin => KindDto::Basin,
+            JobKind::PoleDesign => KindDto::PoleDesign,
+        }
+    }
+}
+impl From<KindDto> for JobKind {
+    fn from(k: KindDto) -> Self {
+        match k {
+            KindDto::Simulation => JobKind::Simulation,
+            KindDto::FixedPoint => JobKind::FixedPoint,
+            KindDto::Sweep => JobKind::Sweep,
+            KindDto::Continuation => JobKind::Continuation,
+            KindDto::Basin => JobKind::Basin,
+            KindDto::PoleDesign => JobKind::PoleDesign,
+        }
+    }
+}
+
+/// A job status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusDto {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+impl From<JobStatus> for StatusDto {
+    fn from(s: JobStatus) -> Self {
+        match s {
+            JobStatus::Queued => StatusDto::Queued,
+            JobStatus::Running => StatusDto::Running,
+            JobStatus::Succeeded => StatusDto::Succeeded,
+            JobStatus::Failed => StatusDto::Failed,
+            JobStatus::Cancelled => StatusDto::Cancelled,
+        }
+    }
+}
+impl From<StatusDto> for JobStatus {
+    fn from(s: StatusDto) -> Self {
+        match s {
+            StatusDto::Queued => JobStatus::Queued,
+            StatusDto::Running => JobStatus::Running,
+            StatusDto::Succeeded => JobStatus::Succeeded,
+            StatusDto::Failed => JobStatus::Failed,
+            StatusDto::Cancelled => JobStatus::Cancelled,
+        }
+    }
+}
+
+/// A job.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct JobDto {
+    /// Random UUID.
+    pub id: String,
+    pub kind: KindDto,
+    pub status: StatusDto,
+    /// In [0, 1].
+    pub progress: f64,
+    /// RFC 3339.
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    /// The request as understood, with defaults filled in.
+    #[schema(value_type = Object)]
+    pub request: Value,
+    /// The result of a succeeded job (its shape depends on `kind`).
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<Value>,
+    /// Why a job failed or was cancelled.
+    pub error: Option<Problem>,
+}
+
+impl From<JobRecord> for JobDto {
+    fn from(r: JobRecord) -> Self {
+        JobDto {
+            id: r.id,
+            kind: r.kind.into(),
+            status: r.status.into(),
+            progress: r.progress,
+            created_at: r.created_at,
+            started_at: r.started_at,
+            finished_at: r.finished_at,
+            request: r.request,
+            result: r.result,
+            error: r.error.and_then(|e| serde_json::from_value(e).ok()),
+        }
+    }
+}
+
+/// A page of jobs, newest first.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct JobPage {
+    pub jobs: Vec<JobDto>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// The integrator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodDto {
+    /// Dormand–Prince 8(5,3) (default).
+    #[default]
+    Dop853,
+    /// Dormand–Prince 5(4).
+    Dopri5,
+}
+
+/// `POST /v1/simulations`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationRequest {
+    /// The model; unset fields come from the preset.
+    pub model: Option<ModelDto>,
+    /// The first touchdown (default: chapter 4.1, 3 m/s at 10.6°).
+    pub initial: Option<InitialDto>,
+    /// Strides to simulate, 1–20000. Default 20.
+    #[schema(minimum = 1, maximum = 20000)]
+    pub strides: Option<u32>,
+    /// Strides at the end that the summary covers, 1–`strides`. Default min(10, strides).
+    #[schema(minimum = 1, maximum = 20000)]
+    pub measure_strides: Option<u32>,
+    /// Trajectory sample rate (Hz), 0–10000; 0 or unset: no trajectory. At most
+    /// 200000 samples are kept.
+    #[schema(minimum = 0.0, maximum = 10000.0)]
+    pub sample_hz: Option<f64>,
+    /// Relative tolerance of the integrator, 1e-13–1e-3. Default 1e-9.
+    #[schema(minimum = 1e-13, maximum = 1e-3)]
+    pub tolerance: Option<f64>,
+    /// The integrator. Default `dop853`.
+    pub method: Option<MethodDto>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct OutcomeDto {
+    /// `completed` or `fell`.
+    pub status: String,
+    /// Why it fell (`apex_below_touchdown`, `body_on_ground`, `moving_backwards`,
+    /// `no_liftoff`, `no_touchdown`, `non_finite_state`, `solver_failure`); null when completed.
+    pub reason: Option<String>,
+    /// The reason in words.
+    pub detail: Option<String>,
+    /// When it ended (s).
+    pub time: f64,
+    /// The stride in which it fell, or the strides completed.
+    pub stride: u32,
+}
+
+/// One stride.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct StrideDto {
+    /// 0-based.
+    pub index: u32,
+    /// The touchdown state that starts it.
+    pub touchdown: TouchdownDto,
+    /// Touchdown time (s).
+    pub t_touchdown: f64,
+    /// Lift-off time (s).
+    pub t_liftoff: f64,
+    /// Touchdown to touchdown (s).
+    pub duration: f64,
+    /// Touchdown to lift-off (s).
+    pub stance_duration: f64,
+    /// Horizontal distance (m).
+    pub length: f64,
+    /// length / duration (m/s).
+    pub avg_speed: f64,
+    /// Largest force of the load on the body (N).
+    pub peak_load_force: f64,
+    /// Smallest force of the load on the body (N).
+    pub min_load_force: f64,
+}
+
+/// Summary metrics over the measured strides (or the periodic orbit).
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct SummaryDto {
+    /// Average horizontal speed (m/s).
+    pub avg_speed: f64,
+    /// Stride frequency (Hz).
+    pub stride_frequency_hz: f64,
+    /// Stride frequency (rad/s).
+    pub stride_frequency_rad_s: f64,
+    /// Mean stride length (m).
+    pub stride_length: f64,
+    /// Mean stance duration (s).
+    pub stance_duration: f64,
+    /// Half peak-to-peak body height (m).
+    pub body_amplitude: f64,
+    /// Half peak-to-peak load height (m).
+    pub load_amplitude: f64,
+    /// Largest force of the load on the body (N).
+    pub peak_load_force: f64,
+    /// Smallest force of the load on the body (N).
+    pub min_load_force: f64,
+    /// Mean hip power over stance (W).
+    pub stance_power_mean: f64,
+    /// Mean hip power over the stride (W).
+    pub stride_power_mean: f64,
+    /// Largest hip torque (N·m).
+    pub hip_torque_max: f64,
+    /// RMS hip torque over stance (N·m).
+    pub hip_torque_rms: f64,
+}
+
+impl From<Summary> for SummaryDto {
+    fn from(s: Summary) -> Self {
+        SummaryDto {
+            avg_speed: s.avg_speed,
+            stride_frequency_hz: s.stride_frequency_hz,
+            stride_frequency_rad_s: s.stride_frequency_rad_s,
+            stride_length: s.stride_length,
+            stance_duration: s.stance_duration,
+            body_amplitude: s.body_amplitude,
+            load_amplitude: s.load_amplitude,
+            peak_load_force: s.peak_load_force,
+            min_load_force: s.min_load_force,
+            stance_power_mean: s.stance_power_mean,
+            stride_power_mean: s.stride_power_mean,
+            hip_torque_max: s.hip_torque_max,
+            hip_torque_rms: s.hip_torque_rms,
+        }
+    }
+}
+
+/// A sampled trajectory, one array per column (SI units).
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct TrajectoryDto {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Body position (m).
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// Body velocity (m/s).
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    /// Load height (m) and velocity (m/s).
+    pub load_y: Vec<f64>,
+    pub load_vy: Vec<f64>,
+    /// Force of the load on the body (N).
+    pub load_force: Vec<f64>,
+    /// Hip torque (N·m).
+    pub hip_torque: Vec<f64>,
+    /// `stance` or `flight`.
+    pub phase: Vec<String>,
+}
+
+impl From<Trajectory> for TrajectoryDto {
+    fn from(t: Trajectory) -> Self {
+        TrajectoryDto {
+            t: t.t,
+            x: t.x,
+            y: t.y,
+            vx: t.vx,
+            vy: t.vy,
+            load_y: t.load_y,
+            load_vy: t.load_vy,
+            load_force: t.load_force,
+            hip_torque: t.hip_torque,
+            phase: t.phase.into_iter().map(String::from).collect(),
+        }
+    }
+}
+
+/// The result of a simulation job.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct SimulationResult {
+    pub outcome: OutcomeDto,
+    pub strides: Vec<StrideDto>,
+    /// Over the last `measure_strides` completed strides; null if none completed.
+    pub summary: Option<SummaryDto>,
+    /// Present when `sample_hz` > 0.
+    pub trajectory: Option<TrajectoryDto>,
+    /// Whether the trajectory hit the sample cap.
+    pub trajectory_truncated: bool,
+}
+
+/// A preset.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct PresetDto {
+    /// The name to put in `model.preset`.
+    pub name: String,
+    /// Where in the thesis it comes from.
+    pub source: String,
+    /// Its parameters.
+    pub model: ModelDto,
+}
+
+/// `GET /healthz`, `GET /readyz`.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct Health {
+    /// `ok`, or what is wrong.
+    pub status: String,
+}
