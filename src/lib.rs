@@ -7,7 +7,7 @@
 //! (`model`, `integrate`, `analysis`, `pole`) know nothing of HTTP, async,
 //! storage or JSON (a test keeps it so).
 
-pub mod integrate;
-pub mod model;
-pub mod jobs;
 pub mod api;
+pub mod integrate;
+pub mod jobs;
+pub mod model;

@@ -10,7 +10,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 #[derive(Parser, Debug)]
-#[command(name = "biandan", version, about = "扁担 — running with a suspended load, as a web service")]
+#[command(
+    name = "biandan",
+    version,
+    about = "扁担 — running with a suspended load, as a web service"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -24,6 +28,12 @@ enum Command {
     Serve(ServeArgs),
     /// Print the OpenAPI document (JSON) that the server serves.
     Spec,
+    /// Check a running server's /healthz (exit 0 when healthy); for container health checks.
+    Health {
+        /// The URL to check (plain http on this host).
+        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
+        url: String,
+    },
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -62,7 +72,11 @@ struct ServeArgs {
     #[arg(long, env = "BIANDAN_BODY_LIMIT", default_value_t = 1 << 20)]
     body_limit: usize,
     /// Allowed CORS origin (repeat for several); none: CORS off.
-    #[arg(long = "cors-origin", env = "BIANDAN_CORS_ORIGINS", value_delimiter = ',')]
+    #[arg(
+        long = "cors-origin",
+        env = "BIANDAN_CORS_ORIGINS",
+        value_delimiter = ','
+    )]
     cors_origins: Vec<String>,
     /// Log format.
     #[arg(long, env = "BIANDAN_LOG_FORMAT", value_enum, default_value = "human")]
@@ -77,14 +91,44 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Serve(args)) => serve(args),
+        Some(Command::Health { url }) => health(&url),
         None => serve(cli.serve),
+    }
+}
+
+fn health(url: &str) -> anyhow::Result<()> {
+    use std::io::{Read, Write};
+    let rest = url
+        .strip_prefix("http://")
+        .context("--url must start with http://")?;
+    let (host, path) = rest
+        .split_once('/')
+        .map(|(h, p)| (h, format!("/{p}")))
+        .unwrap_or((rest, "/".into()));
+    let addr: SocketAddr = host
+        .parse()
+        .with_context(|| format!("--url host must be ip:port, got {host}"))?;
+    let mut s = std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(2))?;
+    s.set_read_timeout(Some(Duration::from_secs(2)))?;
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut buf = String::new();
+    s.read_to_string(&mut buf)?;
+    if buf.starts_with("HTTP/1.1 200") {
+        Ok(())
+    } else {
+        bail!("unhealthy: {}", buf.lines().next().unwrap_or(""))
     }
 }
 
 fn init_logs(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,sqlx=warn,tower_http=info"));
-    let b = tracing_subscriber::fmt().with_env_filter(filter).with_target(false);
+    let b = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_target(false);
     match format {
         LogFormat::Human => b.init(),
         LogFormat::Json => b.json().flatten_event(true).with_current_span(true).init(),
@@ -96,7 +140,11 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     if args.database_url.is_some() {
         bail!("--database-url: the shared PostgreSQL store is not available in this version; use the embedded store (--data-dir)");
     }
-    let workers = args.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2));
+    let workers = args.workers.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(2)
+    });
     if workers == 0 || workers > 1024 {
         bail!("--workers must be in [1, 1024], got {workers}");
     }
@@ -110,8 +158,15 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         retention: Duration::from_secs(args.retention_hours * 3600),
         shutdown_grace: Duration::from_secs(args.shutdown_grace),
     };
-    let http = HttpSettings { body_limit: args.body_limit, cors_origins: args.cors_origins.clone(), ..HttpSettings::default() };
-    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("cannot start the runtime")?;
+    let http = HttpSettings {
+        body_limit: args.body_limit,
+        cors_origins: args.cors_origins.clone(),
+        ..HttpSettings::default()
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the runtime")?;
     rt.block_on(async move {
         let store = SqliteStore::open(&args.data_dir)
             .await

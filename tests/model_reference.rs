@@ -273,9 +273,7 @@ fn sampling_a_trajectory_does_not_change_the_solution() {
     let expect = (sampled.time() * 1000.0).floor() as usize + 1;
     assert_eq!(n, expect, "one sample per millisecond");
     assert!(sampler.out.y.iter().all(|y| *y > 0.0));
-    assert!(
-        sampler.out.phase.iter().any(|p| *p == "flight") && sampler.out.phase.contains(&"stance")
-    );
+    assert!(sampler.out.phase.contains(&"flight") && sampler.out.phase.contains(&"stance"));
 }
 
 #[test]

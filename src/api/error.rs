@@ -75,7 +75,10 @@ pub enum ApiError {
 impl ApiError {
     /// A 422 naming one field.
     pub fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
-        ApiError::Invalid(vec![FieldError { field: field.into(), message: message.into() }])
+        ApiError::Invalid(vec![FieldError {
+            field: field.into(),
+            message: message.into(),
+        }])
     }
     /// A 422 from a core validation error, its field under `prefix`.
     pub fn param(prefix: &str, e: ParamError) -> Self {
@@ -89,18 +92,42 @@ impl ApiError {
 
     fn parts(&self) -> (StatusCode, &'static str, &'static str) {
         match self {
-            ApiError::Invalid(_) => (StatusCode::UNPROCESSABLE_ENTITY, "validation", "Invalid request"),
-            ApiError::BadRequest(..) => (StatusCode::BAD_REQUEST, "bad-request", "Malformed request"),
-            ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not-found", "Not found"),
-            ApiError::MethodNotAllowed => (StatusCode::METHOD_NOT_ALLOWED, "method-not-allowed", "Method not allowed"),
-            ApiError::Conflict(_) => (StatusCode::CONFLICT, "conflict", "Conflict"),
-            ApiError::TooLarge => (StatusCode::PAYLOAD_TOO_LARGE, "too-large", "Request body too large"),
-            ApiError::UnsupportedMediaType(_) => {
-                (StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported-media-type", "Unsupported media type")
+            ApiError::Invalid(_) => (
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "validation",
+                "Invalid request",
+            ),
+            ApiError::BadRequest(..) => {
+                (StatusCode::BAD_REQUEST, "bad-request", "Malformed request")
             }
+            ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not-found", "Not found"),
+            ApiError::MethodNotAllowed => (
+                StatusCode::METHOD_NOT_ALLOWED,
+                "method-not-allowed",
+                "Method not allowed",
+            ),
+            ApiError::Conflict(_) => (StatusCode::CONFLICT, "conflict", "Conflict"),
+            ApiError::TooLarge => (
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "too-large",
+                "Request body too large",
+            ),
+            ApiError::UnsupportedMediaType(_) => (
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported-media-type",
+                "Unsupported media type",
+            ),
             ApiError::QueueFull => (StatusCode::SERVICE_UNAVAILABLE, "queue-full", "Queue full"),
-            ApiError::ShuttingDown => (StatusCode::SERVICE_UNAVAILABLE, "shutting-down", "Shutting down"),
-            ApiError::Internal(_) => (StatusCode::INTERNAL_SERVER_ERROR, "internal", "Internal error"),
+            ApiError::ShuttingDown => (
+                StatusCode::SERVICE_UNAVAILABLE,
+                "shutting-down",
+                "Shutting down",
+            ),
+            ApiError::Internal(_) => (
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "internal",
+                "Internal error",
+            ),
         }
     }
 
@@ -109,18 +136,36 @@ impl ApiError {
         let (status, kind, title) = self.parts();
         let (detail, errors) = match self {
             ApiError::Invalid(errs) => {
-                let d = errs.iter().map(|e| format!("{}: {}", e.field, e.message)).collect::<Vec<_>>().join("; ");
+                let d = errs
+                    .iter()
+                    .map(|e| format!("{}: {}", e.field, e.message))
+                    .collect::<Vec<_>>()
+                    .join("; ");
                 (d, errs.clone())
             }
             ApiError::BadRequest(d, errs) => (d.clone(), errs.clone()),
-            ApiError::NotFound(d) | ApiError::Conflict(d) | ApiError::UnsupportedMediaType(d) => (d.clone(), vec![]),
+            ApiError::NotFound(d) | ApiError::Conflict(d) | ApiError::UnsupportedMediaType(d) => {
+                (d.clone(), vec![])
+            }
             ApiError::MethodNotAllowed => ("this route does not take that method".into(), vec![]),
             ApiError::TooLarge => ("the request body is over the server's limit".into(), vec![]),
-            ApiError::QueueFull => ("the job queue is full; retry after the number of seconds in Retry-After".into(), vec![]),
+            ApiError::QueueFull => (
+                "the job queue is full; retry after the number of seconds in Retry-After".into(),
+                vec![],
+            ),
             ApiError::ShuttingDown => ("the server is shutting down; retry shortly".into(), vec![]),
-            ApiError::Internal(_) => ("the server could not complete the request; the error was logged".into(), vec![]),
+            ApiError::Internal(_) => (
+                "the server could not complete the request; the error was logged".into(),
+                vec![],
+            ),
         };
-        Problem { type_: format!("https://biandan.dev/problems/{kind}"), title: title.into(), status: status.as_u16(), detail, errors }
+        Problem {
+            type_: format!("https://biandan.dev/problems/{kind}"),
+            title: title.into(),
+            status: status.as_u16(),
+            detail,
+            errors,
+        }
     }
 }
 
@@ -132,9 +177,13 @@ impl IntoResponse for ApiError {
         let (status, _, _) = self.parts();
         let body = serde_json::to_vec(&self.problem()).unwrap_or_default();
         let mut resp = (status, body).into_response();
-        resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/problem+json"));
+        resp.headers_mut().insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/problem+json"),
+        );
         if matches!(self, ApiError::QueueFull | ApiError::ShuttingDown) {
-            resp.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+            resp.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
         }
         resp
     }
@@ -165,18 +214,34 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        let ct = req.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).unwrap_or("");
-        let mime = ct.split(';').next().unwrap_or("").trim().to_ascii_lowercase();
-        if !(mime == "application/json" || (mime.starts_with("application/") && mime.ends_with("+json"))) {
-            return Err(ApiError::UnsupportedMediaType("send the body as application/json".into()));
+        let ct = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("");
+        let mime = ct
+            .split(';')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_ascii_lowercase();
+        if !(mime == "application/json"
+            || (mime.starts_with("application/") && mime.ends_with("+json")))
+        {
+            return Err(ApiError::UnsupportedMediaType(
+                "send the body as application/json".into(),
+            ));
         }
-        let bytes = axum::body::Bytes::from_request(req, state).await.map_err(|e: BytesRejection| {
-            if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::TooLarge
-            } else {
-                ApiError::BadRequest(format!("cannot read the body: {e}"), vec![])
-            }
-        })?;
+        let bytes =
+            axum::body::Bytes::from_request(req, state)
+                .await
+                .map_err(|e: BytesRejection| {
+                    if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                        ApiError::TooLarge
+                    } else {
+                        ApiError::BadRequest(format!("cannot read the body: {e}"), vec![])
+                    }
+                })?;
         let de = &mut serde_json::Deserializer::from_slice(&bytes);
         match serde_path_to_error::deserialize::<_, T>(de) {
             Ok(v) => Ok(ApiJson(v)),
@@ -188,10 +253,17 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
                 use serde_json::error::Category;
                 match inner.classify() {
                     Category::Data => Err(ApiError::Invalid(vec![FieldError {
-                        field: if field.is_empty() { "body".into() } else { field },
+                        field: if field.is_empty() {
+                            "body".into()
+                        } else {
+                            field
+                        },
                         message: msg,
                     }])),
-                    _ => Err(ApiError::BadRequest(format!("malformed JSON: {msg}"), vec![])),
+                    _ => Err(ApiError::BadRequest(
+                        format!("malformed JSON: {msg}"),
+                        vec![],
+                    )),
                 }
             }
         }

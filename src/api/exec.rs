@@ -8,7 +8,8 @@ use super::types::*;
 use crate::integrate::Method;
 use crate::jobs::{Executor, JobContext, JobFailure, JobKind};
 use crate::model::{
-    summarize, NoObserver, Params, SimOptions, Simulation, StrideOutcome, Touchdown, TrajectorySampler,
+    summarize, NoObserver, Params, SimOptions, Simulation, StrideOutcome, Touchdown,
+    TrajectorySampler,
 };
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -17,7 +18,10 @@ fn check_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<(), ApiError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(ApiError::field(field, format!("must be in [{lo}, {hi}], got {v}")))
+        Err(ApiError::field(
+            field,
+            format!("must be in [{lo}, {hi}], got {v}"),
+        ))
     }
 }
 
@@ -40,16 +44,27 @@ pub fn plan_simulation(req: &SimulationRequest) -> Result<SimulationPlan, ApiErr
     let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
     let strides = req.strides.unwrap_or(20);
     if strides == 0 || strides > limits::MAX_STRIDES {
-        return Err(ApiError::field("strides", format!("must be in [1, {}], got {strides}", limits::MAX_STRIDES)));
+        return Err(ApiError::field(
+            "strides",
+            format!("must be in [1, {}], got {strides}", limits::MAX_STRIDES),
+        ));
     }
     let measure = req.measure_strides.unwrap_or(strides.min(10));
     if measure == 0 || measure > strides {
-        return Err(ApiError::field("measure_strides", format!("must be in [1, strides = {strides}], got {measure}")));
+        return Err(ApiError::field(
+            "measure_strides",
+            format!("must be in [1, strides = {strides}], got {measure}"),
+        ));
     }
     let sample_hz = req.sample_hz.unwrap_or(0.0);
     check_range("sample_hz", sample_hz, 0.0, limits::MAX_SAMPLE_HZ)?;
     let tol = req.tolerance.unwrap_or(1e-9);
-    check_range("tolerance", tol, limits::MIN_TOLERANCE, limits::MAX_TOLERANCE)?;
+    check_range(
+        "tolerance",
+        tol,
+        limits::MIN_TOLERANCE,
+        limits::MAX_TOLERANCE,
+    )?;
     let method = req.method.unwrap_or_default();
     let mut opts = SimOptions::with_rtol(tol);
     opts.integrator.method = match method {
@@ -65,7 +80,15 @@ pub fn plan_simulation(req: &SimulationRequest) -> Result<SimulationPlan, ApiErr
         tolerance: Some(tol),
         method: Some(method),
     };
-    Ok(SimulationPlan { params, touchdown, strides, measure, sample_hz, opts, normalized })
+    Ok(SimulationPlan {
+        params,
+        touchdown,
+        strides,
+        measure,
+        sample_hz,
+        opts,
+        normalized,
+    })
 }
 
 fn stride_dto(r: &crate::model::StrideRecord, single: bool) -> StrideDto {
@@ -84,17 +107,27 @@ fn stride_dto(r: &crate::model::StrideRecord, single: bool) -> StrideDto {
 }
 
 /// Runs a planned simulation, checking for cancellation between strides.
-pub fn run_simulation(plan: &SimulationPlan, ctx: &JobContext) -> Result<SimulationResult, JobFailure> {
+pub fn run_simulation(
+    plan: &SimulationPlan,
+    ctx: &JobContext,
+) -> Result<SimulationResult, JobFailure> {
     let p = &plan.params;
     let single = p.single_mass();
-    let mut sim = Simulation::new(p, &plan.touchdown, plan.opts)
-        .map_err(|e| JobFailure::Failed { title: "Invalid model".into(), detail: e.to_string() })?;
+    let mut sim =
+        Simulation::new(p, &plan.touchdown, plan.opts).map_err(|e| JobFailure::Failed {
+            title: "Invalid model".into(),
+            detail: e.to_string(),
+        })?;
     let mut records = Vec::with_capacity(plan.strides as usize);
     let mut sampler = TrajectorySampler::new(plan.sample_hz, limits::MAX_SAMPLES);
     let mut failure = None;
     for i in 0..plan.strides {
         ctx.checkpoint()?;
-        let out = if plan.sample_hz > 0.0 { sim.run_stride(&mut sampler) } else { sim.run_stride(&mut NoObserver) };
+        let out = if plan.sample_hz > 0.0 {
+            sim.run_stride(&mut sampler)
+        } else {
+            sim.run_stride(&mut NoObserver)
+        };
         match out {
             StrideOutcome::Completed(r) => records.push(r),
             StrideOutcome::Failed(f) => {
@@ -140,14 +173,20 @@ pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
             let plan = plan_simulation(&req)?;
             to_value(&plan.normalized)
         }
-        other => Err(ApiError::NotFound(format!("job kind {} is not available yet", other.as_str()))),
+        other => Err(ApiError::NotFound(format!(
+            "job kind {} is not available yet",
+            other.as_str()
+        ))),
     }
 }
 
 fn from_value<T: DeserializeOwned>(v: &Value) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(v).map_err(|e| {
         let field = e.path().to_string();
-        ApiError::field(if field == "." { "body".into() } else { field }, e.into_inner().to_string())
+        ApiError::field(
+            if field == "." { "body".into() } else { field },
+            e.into_inner().to_string(),
+        )
     })
 }
 
@@ -159,8 +198,16 @@ fn to_value<T: serde::Serialize>(v: &T) -> Result<Value, ApiError> {
 pub struct CoreExecutor;
 
 impl Executor for CoreExecutor {
-    fn execute(&self, kind: JobKind, request: &Value, ctx: &JobContext) -> Result<Value, JobFailure> {
-        let bad = |e: ApiError| JobFailure::Failed { title: "Invalid stored request".into(), detail: e.to_string() };
+    fn execute(
+        &self,
+        kind: JobKind,
+        request: &Value,
+        ctx: &JobContext,
+    ) -> Result<Value, JobFailure> {
+        let bad = |e: ApiError| JobFailure::Failed {
+            title: "Invalid stored request".into(),
+            detail: e.to_string(),
+        };
         let out = match kind {
             JobKind::Simulation => {
                 let req: SimulationRequest = from_value(request).map_err(bad)?;
@@ -174,7 +221,9 @@ impl Executor for CoreExecutor {
                 })
             }
         };
-        out.map_err(|e| JobFailure::Failed { title: "Result encoding".into(), detail: e.to_string() })
+        out.map_err(|e| JobFailure::Failed {
+            title: "Result encoding".into(),
+            detail: e.to_string(),
+        })
     }
 }
-

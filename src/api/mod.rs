@@ -17,9 +17,11 @@ use std::sync::Arc;
 use std::time::Duration;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
-use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer};
+use tower_http::request_id::{
+    MakeRequestUuid, PropagateRequestIdLayer, RequestId, SetRequestIdLayer,
+};
 use tower_http::timeout::TimeoutLayer;
-use tower_http::trace::TraceLayer;
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -43,7 +45,11 @@ pub struct HttpSettings {
 
 impl Default for HttpSettings {
     fn default() -> Self {
-        HttpSettings { body_limit: 1 << 20, request_timeout: Duration::from_secs(75), cors_origins: vec![] }
+        HttpSettings {
+            body_limit: 1 << 20,
+            request_timeout: Duration::from_secs(75),
+            cors_origins: vec![],
+        }
     }
 }
 
@@ -94,7 +100,8 @@ async fn method_not_allowed() -> error::ApiError {
 
 async fn index() -> Response {
     let mut r = Html(include_str!("../../static/index.html")).into_response();
-    r.headers_mut().insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    r.headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
     r
 }
 
@@ -102,8 +109,9 @@ async fn index() -> Response {
 pub fn app(state: AppState, http: &HttpSettings) -> Router {
     let (api, spec) = api_router().split_for_parts();
     let spec_json = Arc::new(openapi_json());
-    let swagger: Router<AppState> =
-        Router::from(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi-docs.json", spec.clone()));
+    let swagger: Router<AppState> = Router::from(
+        utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi-docs.json", spec.clone()),
+    );
     let mut router = api
         .route(
             "/openapi.json",
@@ -129,17 +137,25 @@ pub fn app(state: AppState, http: &HttpSettings) -> Router {
                     .unwrap_or("-")
                     .to_owned();
                 tracing::info_span!("request", request_id = %id, method = %req.method(), uri = %req.uri())
-            }),
+            })
+            .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
         )
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid));
     if !http.cors_origins.is_empty() {
-        let origins: Vec<HeaderValue> = http.cors_origins.iter().filter_map(|o| HeaderValue::from_str(o).ok()).collect();
+        let origins: Vec<HeaderValue> = http
+            .cors_origins
+            .iter()
+            .filter_map(|o| HeaderValue::from_str(o).ok())
+            .collect();
         router = router.layer(
             CorsLayer::new()
                 .allow_origin(AllowOrigin::list(origins))
                 .allow_methods([Method::GET, Method::POST, Method::DELETE])
-                .allow_headers([header::CONTENT_TYPE, header::HeaderName::from_static("prefer")])
+                .allow_headers([
+                    header::CONTENT_TYPE,
+                    header::HeaderName::from_static("prefer"),
+                ])
                 .expose_headers([header::LOCATION, header::RETRY_AFTER]),
         );
     }

@@ -98,15 +98,28 @@ impl ModelDto {
         let hip_torque = match (self.hip_torque, base.hip_torque) {
             (None, h) => h,
             (Some(HipTorqueDto::Constant { torque }), HipTorque::Constant { torque: t0 }) => {
-                HipTorque::Constant { torque: torque.unwrap_or(t0) }
+                HipTorque::Constant {
+                    torque: torque.unwrap_or(t0),
+                }
             }
-            (Some(HipTorqueDto::Constant { torque }), _) => HipTorque::Constant { torque: torque.unwrap_or(250.0) },
+            (Some(HipTorqueDto::Constant { torque }), _) => HipTorque::Constant {
+                torque: torque.unwrap_or(250.0),
+            },
             (
                 Some(HipTorqueDto::VelocityFeedback { gain, target_speed }),
-                HipTorque::VelocityFeedback { gain: g0, target_speed: v0 },
-            ) => HipTorque::VelocityFeedback { gain: gain.unwrap_or(g0), target_speed: target_speed.unwrap_or(v0) },
+                HipTorque::VelocityFeedback {
+                    gain: g0,
+                    target_speed: v0,
+                },
+            ) => HipTorque::VelocityFeedback {
+                gain: gain.unwrap_or(g0),
+                target_speed: target_speed.unwrap_or(v0),
+            },
             (Some(HipTorqueDto::VelocityFeedback { gain, target_speed }), _) => {
-                HipTorque::VelocityFeedback { gain: gain.unwrap_or(1100.0), target_speed: target_speed.unwrap_or(3.0) }
+                HipTorque::VelocityFeedback {
+                    gain: gain.unwrap_or(1100.0),
+                    target_speed: target_speed.unwrap_or(3.0),
+                }
             }
         };
         let p = Params {
@@ -115,8 +128,13 @@ impl ModelDto {
             leg_stiffness: self.leg_stiffness.unwrap_or(base.leg_stiffness),
             leg_damping: self.leg_damping.unwrap_or(base.leg_damping),
             leg_length: self.leg_length.unwrap_or(base.leg_length),
-            touchdown_angle: self.touchdown_angle_deg.map(f64::to_radians).unwrap_or(base.touchdown_angle),
-            suspension_stiffness: self.suspension_stiffness.unwrap_or(base.suspension_stiffness),
+            touchdown_angle: self
+                .touchdown_angle_deg
+                .map(f64::to_radians)
+                .unwrap_or(base.touchdown_angle),
+            suspension_stiffness: self
+                .suspension_stiffness
+                .unwrap_or(base.suspension_stiffness),
             suspension_damping: self.suspension_damping.unwrap_or(base.suspension_damping),
             gravity: self.gravity.unwrap_or(base.gravity),
             hip_torque,
@@ -139,9 +157,14 @@ impl ModelDto {
             suspension_damping: Some(p.suspension_damping),
             gravity: Some(p.gravity),
             hip_torque: Some(match p.hip_torque {
-                HipTorque::Constant { torque } => HipTorqueDto::Constant { torque: Some(torque) },
+                HipTorque::Constant { torque } => HipTorqueDto::Constant {
+                    torque: Some(torque),
+                },
                 HipTorque::VelocityFeedback { gain, target_speed } => {
-                    HipTorqueDto::VelocityFeedback { gain: Some(gain), target_speed: Some(target_speed) }
+                    HipTorqueDto::VelocityFeedback {
+                        gain: Some(gain),
+                        target_speed: Some(target_speed),
+                    }
                 }
             }),
         }
@@ -160,7 +183,7 @@ pub fn round_deg(rad: f64) -> f64 {
 }
 
 /// The first touchdown. Null load fields mean static equilibrium, moving with the body.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InitialDto {
     /// Body speed v (m/s), > 0. Default 3.
@@ -171,12 +194,6 @@ pub struct InitialDto {
     pub load_height: Option<f64>,
     /// Load velocity ẏ_u (m/s). Default: the body's vertical velocity.
     pub load_velocity: Option<f64>,
-}
-
-impl Default for InitialDto {
-    fn default() -> Self {
-        InitialDto { speed: None, angle_deg: None, load_height: None, load_velocity: None }
-    }
 }
 
 impl InitialDto {

@@ -33,7 +33,12 @@ fn prefer_wait(headers: &HeaderMap) -> Option<Duration> {
 }
 
 /// Validates, enqueues, and answers 202 (or 201 after `Prefer: wait`).
-async fn submit(state: &AppState, kind: JobKind, body: serde_json::Value, headers: &HeaderMap) -> Result<Response, ApiError> {
+async fn submit(
+    state: &AppState,
+    kind: JobKind,
+    body: serde_json::Value,
+    headers: &HeaderMap,
+) -> Result<Response, ApiError> {
     let normalized = exec::normalize(kind, &body)?;
     let rec = state.jobs.submit(kind, &normalized).await?;
     let id = rec.id.clone();
@@ -53,7 +58,8 @@ async fn submit(state: &AppState, kind: JobKind, body: serde_json::Value, header
         resp.headers_mut().insert(header::LOCATION, v);
     }
     if status == StatusCode::CREATED {
-        resp.headers_mut().insert("preference-applied", HeaderValue::from_static("wait"));
+        resp.headers_mut()
+            .insert("preference-applied", HeaderValue::from_static("wait"));
     }
     Ok(resp)
 }
@@ -109,9 +115,16 @@ fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> 
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn get_job(State(state): State<AppState>, id: Result<Path<String>, PathRejection>) -> Result<Json<JobDto>, ApiError> {
+pub async fn get_job(
+    State(state): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<JobDto>, ApiError> {
     let id = parse_id(id)?;
-    let rec = state.jobs.get(&id).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let rec = state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
     Ok(Json(rec.into()))
 }
 
@@ -132,17 +145,36 @@ pub async fn get_job(State(state): State<AppState>, id: Result<Path<String>, Pat
         (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn delete_job(State(state): State<AppState>, id: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
+pub async fn delete_job(
+    State(state): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
     let id = parse_id(id)?;
-    let rec = state.jobs.get(&id).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
-    if matches!(rec.status, crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed) {
-        return Err(ApiError::Conflict(format!("job {id} already {}", rec.status.as_str())));
+    let rec = state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    if matches!(
+        rec.status,
+        crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed
+    ) {
+        return Err(ApiError::Conflict(format!(
+            "job {id} already {}",
+            rec.status.as_str()
+        )));
     }
-    let rec = state.jobs.cancel(&id, Duration::from_millis(1500)).await?.ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let rec = state
+        .jobs
+        .cancel(&id, Duration::from_millis(1500))
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
     let code = match rec.status {
         crate::jobs::JobStatus::Cancelled => StatusCode::OK,
         crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed => {
-            return Err(ApiError::Conflict(format!("job {id} finished before it could be cancelled")))
+            return Err(ApiError::Conflict(format!(
+                "job {id} finished before it could be cancelled"
+            )))
         }
         _ => StatusCode::ACCEPTED,
     };
@@ -176,17 +208,33 @@ pub struct ListQuery {
         (status = 400, description = "Bad filter or cursor", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn list_jobs(State(state): State<AppState>, q: Result<Query<ListQuery>, QueryRejection>) -> Result<Json<JobPage>, ApiError> {
+pub async fn list_jobs(
+    State(state): State<AppState>,
+    q: Result<Query<ListQuery>, QueryRejection>,
+) -> Result<Json<JobPage>, ApiError> {
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
     let limit = q.limit.unwrap_or(50);
     if !(1..=200).contains(&limit) {
-        return Err(ApiError::BadRequest(format!("limit must be in [1, 200], got {limit}"), vec![]));
+        return Err(ApiError::BadRequest(
+            format!("limit must be in [1, 200], got {limit}"),
+            vec![],
+        ));
     }
     let before_seq = match q.cursor.as_deref() {
         None | Some("") => None,
-        Some(c) => Some(c.parse::<i64>().ok().filter(|v| *v > 0).ok_or_else(|| ApiError::BadRequest("invalid cursor".into(), vec![]))?),
+        Some(c) => Some(
+            c.parse::<i64>()
+                .ok()
+                .filter(|v| *v > 0)
+                .ok_or_else(|| ApiError::BadRequest("invalid cursor".into(), vec![]))?,
+        ),
     };
-    let filter = ListFilter { kind: q.kind.map(Into::into), status: q.status.map(Into::into), before_seq, limit: limit + 1 };
+    let filter = ListFilter {
+        kind: q.kind.map(Into::into),
+        status: q.status.map(Into::into),
+        before_seq,
+        limit: limit + 1,
+    };
     let mut recs = state.jobs.store().list(&filter).await?;
     let next_cursor = if recs.len() > limit as usize {
         recs.truncate(limit as usize);
@@ -211,9 +259,16 @@ pub async fn list_presets() -> Json<Vec<PresetDto>> {
         Preset::ALL
             .into_iter()
             .map(|p| {
-                let m = ModelDto { preset: Some(PresetName::from_preset(p)), ..ModelDto::default() };
+                let m = ModelDto {
+                    preset: Some(PresetName::from_preset(p)),
+                    ..ModelDto::default()
+                };
                 let params = p.params();
-                PresetDto { name: p.name().into(), source: p.source().into(), model: m.resolved(&params) }
+                PresetDto {
+                    name: p.name().into(),
+                    source: p.source().into(),
+                    model: m.resolved(&params),
+                }
             })
             .collect(),
     )
@@ -222,7 +277,9 @@ pub async fn list_presets() -> Json<Vec<PresetDto>> {
 /// Liveness.
 #[utoipa::path(get, path = "/healthz", tag = "operations", responses((status = 200, body = Health)))]
 pub async fn healthz() -> Json<Health> {
-    Json(Health { status: "ok".into() })
+    Json(Health {
+        status: "ok".into(),
+    })
 }
 
 /// Readiness: the store answers and the queue is not full.
@@ -243,7 +300,17 @@ pub async fn readyz(State(state): State<AppState>) -> Response {
         }
     };
     match status {
-        Ok(()) => (StatusCode::OK, Json(Health { status: "ok".into() })).into_response(),
-        Err(why) => (StatusCode::SERVICE_UNAVAILABLE, Json(Health { status: why.into() })).into_response(),
+        Ok(()) => (
+            StatusCode::OK,
+            Json(Health {
+                status: "ok".into(),
+            }),
+        )
+            .into_response(),
+        Err(why) => (
+            StatusCode::SERVICE_UNAVAILABLE,
+            Json(Health { status: why.into() }),
+        )
+            .into_response(),
     }
 }

@@ -1,3 +1,7 @@
+// Index loops mirror the tableau formulas (Σ_j a_sj k_j[i]) and let the compiler
+// unroll over the const dimensions; iterator chains would obscure them.
+#![allow(clippy::needless_range_loop)]
+
 use super::tableau::*;
 use super::OdeSystem;
 
@@ -254,7 +258,7 @@ impl<const N: usize> Solver<N> {
         let mut y_new = [0.0; N];
         for _ in 0..self.opts.max_attempts {
             let h = self.h.min(self.opts.h_max);
-            if !(h > 0.0) || self.t + h == self.t || h < 1e-14 * self.t.abs().max(1.0) {
+            if h.is_nan() || h <= 0.0 || self.t + h == self.t || h < 1e-14 * self.t.abs().max(1.0) {
                 return Err(IntegrateError::StepTooSmall { t: self.t, h });
             }
             let err = match self.opts.method {

@@ -6,7 +6,9 @@
 //! * Dormand & Prince's 8(5,3) pair, DOP853, Hairer, Nørsett & Wanner §II.10, with
 //!   its 7th-order dense output (three extra stages), as in Hairer's `dop853.f`.
 //!
-//! The numbers are the published coefficients; they are data, not code.
+//! The numbers are the published coefficients; they are data, not code, and are
+//! kept with all their published digits (hence the lint allowance).
+#![allow(clippy::excessive_precision)]
 
 // ---------------------------------------------------------------- DOPRI5
 

@@ -39,17 +39,24 @@ pub struct ListFilter {
 /// Where jobs live. Every method is one atomic step.
 pub trait JobStore: Send + Sync + 'static {
     /// Adds a queued job.
-    fn insert<'a>(&'a self, id: &'a str, kind: JobKind, request: &'a Value) -> BoxFut<'a, Result<JobRecord, StoreError>>;
+    fn insert<'a>(
+        &'a self,
+        id: &'a str,
+        kind: JobKind,
+        request: &'a Value,
+    ) -> BoxFut<'a, Result<JobRecord, StoreError>>;
     /// One job.
     fn get<'a>(&'a self, id: &'a str) -> BoxFut<'a, Result<Option<JobRecord>, StoreError>>;
     /// Jobs, newest first.
-    fn list<'a>(&'a self, filter: &'a ListFilter) -> BoxFut<'a, Result<Vec<JobRecord>, StoreError>>;
+    fn list<'a>(&'a self, filter: &'a ListFilter)
+        -> BoxFut<'a, Result<Vec<JobRecord>, StoreError>>;
     /// How many jobs are queued.
     fn count_queued(&self) -> BoxFut<'_, Result<u64, StoreError>>;
     /// Moves the oldest queued job to running and returns it.
     fn claim_next(&self) -> BoxFut<'_, Result<Option<JobRecord>, StoreError>>;
     /// Records progress of a running job.
-    fn set_progress<'a>(&'a self, id: &'a str, progress: f64) -> BoxFut<'a, Result<(), StoreError>>;
+    fn set_progress<'a>(&'a self, id: &'a str, progress: f64)
+        -> BoxFut<'a, Result<(), StoreError>>;
     /// Finishes a running job. Returns whether it was running.
     fn finish<'a>(
         &'a self,
@@ -59,7 +66,11 @@ pub trait JobStore: Send + Sync + 'static {
         error: Option<&'a Value>,
     ) -> BoxFut<'a, Result<bool, StoreError>>;
     /// Cancels a queued job. Returns whether it was queued.
-    fn cancel_queued<'a>(&'a self, id: &'a str, error: &'a Value) -> BoxFut<'a, Result<bool, StoreError>>;
+    fn cancel_queued<'a>(
+        &'a self,
+        id: &'a str,
+        error: &'a Value,
+    ) -> BoxFut<'a, Result<bool, StoreError>>;
     /// Puts jobs left running (by a crash or a stop) back in the queue.
     fn requeue_running(&self) -> BoxFut<'_, Result<u64, StoreError>>;
     /// Deletes finished jobs that finished before `cutoff` (RFC 3339).
@@ -109,7 +120,10 @@ impl SqliteStore {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(5));
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(opts).await?;
+        let pool = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(opts)
+            .await?;
         sqlx::raw_sql(SCHEMA).execute(&pool).await?;
         Ok(SqliteStore { pool })
     }
@@ -118,19 +132,23 @@ impl SqliteStore {
         let kind: String = r.try_get("kind")?;
         let status: String = r.try_get("status")?;
         let parse = |s: Option<String>| -> Result<Option<Value>, StoreError> {
-            s.map(|t| serde_json::from_str(&t).map_err(|e| StoreError::Corrupt(e.to_string()))).transpose()
+            s.map(|t| serde_json::from_str(&t).map_err(|e| StoreError::Corrupt(e.to_string())))
+                .transpose()
         };
         let request: String = r.try_get("request")?;
         Ok(JobRecord {
             seq: r.try_get("seq")?,
             id: r.try_get("id")?,
-            kind: JobKind::parse(&kind).ok_or_else(|| StoreError::Corrupt(format!("kind {kind}")))?,
-            status: JobStatus::parse(&status).ok_or_else(|| StoreError::Corrupt(format!("status {status}")))?,
+            kind: JobKind::parse(&kind)
+                .ok_or_else(|| StoreError::Corrupt(format!("kind {kind}")))?,
+            status: JobStatus::parse(&status)
+                .ok_or_else(|| StoreError::Corrupt(format!("status {status}")))?,
             progress: r.try_get("progress")?,
             created_at: r.try_get("created_at")?,
             started_at: r.try_get("started_at")?,
             finished_at: r.try_get("finished_at")?,
-            request: serde_json::from_str(&request).map_err(|e| StoreError::Corrupt(e.to_string()))?,
+            request: serde_json::from_str(&request)
+                .map_err(|e| StoreError::Corrupt(e.to_string()))?,
             result: parse(r.try_get("result")?)?,
             error: parse(r.try_get("error")?)?,
         })
@@ -138,7 +156,12 @@ impl SqliteStore {
 }
 
 impl JobStore for SqliteStore {
-    fn insert<'a>(&'a self, id: &'a str, kind: JobKind, request: &'a Value) -> BoxFut<'a, Result<JobRecord, StoreError>> {
+    fn insert<'a>(
+        &'a self,
+        id: &'a str,
+        kind: JobKind,
+        request: &'a Value,
+    ) -> BoxFut<'a, Result<JobRecord, StoreError>> {
         Box::pin(async move {
             let r = sqlx::query(concat!(
                 "INSERT INTO jobs (id, kind, status, progress, created_at, request) VALUES (?, ?, 'queued', 0, ?, ?) RETURNING ",
@@ -184,7 +207,9 @@ impl JobStore for SqliteStore {
 
     fn count_queued(&self) -> BoxFut<'_, Result<u64, StoreError>> {
         Box::pin(async move {
-            let n: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'").fetch_one(&self.pool).await?;
+            let n: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
+                .fetch_one(&self.pool)
+                .await?;
             Ok(n as u64)
         })
     }
@@ -203,7 +228,11 @@ impl JobStore for SqliteStore {
         })
     }
 
-    fn set_progress<'a>(&'a self, id: &'a str, progress: f64) -> BoxFut<'a, Result<(), StoreError>> {
+    fn set_progress<'a>(
+        &'a self,
+        id: &'a str,
+        progress: f64,
+    ) -> BoxFut<'a, Result<(), StoreError>> {
         Box::pin(async move {
             sqlx::query("UPDATE jobs SET progress = ? WHERE id = ? AND status = 'running'")
                 .bind(progress)
@@ -222,7 +251,11 @@ impl JobStore for SqliteStore {
         error: Option<&'a Value>,
     ) -> BoxFut<'a, Result<bool, StoreError>> {
         Box::pin(async move {
-            let progress = if status == JobStatus::Succeeded { Some(1.0) } else { None };
+            let progress = if status == JobStatus::Succeeded {
+                Some(1.0)
+            } else {
+                None
+            };
             let done = sqlx::query(
                 "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ?, progress = COALESCE(?, progress) \
                  WHERE id = ? AND status = 'running'",
@@ -239,7 +272,11 @@ impl JobStore for SqliteStore {
         })
     }
 
-    fn cancel_queued<'a>(&'a self, id: &'a str, error: &'a Value) -> BoxFut<'a, Result<bool, StoreError>> {
+    fn cancel_queued<'a>(
+        &'a self,
+        id: &'a str,
+        error: &'a Value,
+    ) -> BoxFut<'a, Result<bool, StoreError>> {
         Box::pin(async move {
             let done = sqlx::query(
                 "UPDATE jobs SET status = 'cancelled', error = ?, finished_at = ? WHERE id = ? AND status = 'queued'",

@@ -28,7 +28,9 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            workers: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2),
+            workers: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(2),
             queue_capacity: 1024,
             job_time_limit: Duration::from_secs(300),
             retention: Duration::from_secs(24 * 3600),
@@ -67,15 +69,24 @@ impl JobContext {
     }
     /// A context not attached to a pool (for tests and the CLI).
     pub fn detached(limit: Duration) -> Self {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("a one-thread pool");
         JobContext::new(limit, Arc::new(pool))
     }
     /// Records progress in [0, 1] (clamped; never decreases).
     pub fn set_progress(&self, p: f64) {
-        let p = if p.is_finite() { p.clamp(0.0, 1.0) } else { 0.0 };
-        let _ = self.progress.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |old| {
-            (p > f64::from_bits(old)).then_some(p.to_bits())
-        });
+        let p = if p.is_finite() {
+            p.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let _ = self
+            .progress
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |old| {
+                (p > f64::from_bits(old)).then_some(p.to_bits())
+            });
     }
     /// Progress so far.
     pub fn progress(&self) -> f64 {
@@ -107,7 +118,12 @@ impl JobContext {
 /// Runs the CPU work of a job (implemented by the API layer, which knows the
 /// request and result types). Runs on a rayon thread.
 pub trait Executor: Send + Sync + 'static {
-    fn execute(&self, kind: JobKind, request: &Value, ctx: &JobContext) -> Result<Value, JobFailure>;
+    fn execute(
+        &self,
+        kind: JobKind,
+        request: &Value,
+        ctx: &JobContext,
+    ) -> Result<Value, JobFailure>;
 }
 
 /// Why a job was not accepted.
@@ -147,10 +163,17 @@ pub fn problem(kind: &str, title: &str, status: u16, detail: &str) -> Value {
 
 impl JobSystem {
     /// Starts the pool: re-queues jobs a crash left running, then dispatches.
-    pub async fn start(store: Arc<dyn JobStore>, exec: Arc<dyn Executor>, settings: Settings) -> Result<Self, StoreError> {
+    pub async fn start(
+        store: Arc<dyn JobStore>,
+        exec: Arc<dyn Executor>,
+        settings: Settings,
+    ) -> Result<Self, StoreError> {
         let requeued = store.requeue_running().await?;
         if requeued > 0 {
-            tracing::warn!(requeued, "jobs left running by the last stop were queued again");
+            tracing::warn!(
+                requeued,
+                "jobs left running by the last stop were queued again"
+            );
         }
         let workers = settings.workers.max(1);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -239,7 +262,9 @@ impl JobSystem {
             }
             // wake at least every 250 ms (covers a missed notification and shutdown)
             let step = deadline.min(tokio::time::Instant::now() + Duration::from_millis(250));
-            if tokio::time::timeout_at(step, rx.changed()).await.is_err() && tokio::time::Instant::now() >= deadline {
+            if tokio::time::timeout_at(step, rx.changed()).await.is_err()
+                && tokio::time::Instant::now() >= deadline
+            {
                 return self.get(id).await;
             }
         }
@@ -248,10 +273,17 @@ impl JobSystem {
     /// Cancels a job: a queued one at once, a running one at its next checkpoint
     /// (waiting up to `wait` for it). `Ok(None)`: no such job.
     pub async fn cancel(&self, id: &str, wait: Duration) -> Result<Option<JobRecord>, StoreError> {
-        let Some(rec) = self.get(id).await? else { return Ok(None) };
+        let Some(rec) = self.get(id).await? else {
+            return Ok(None);
+        };
         match rec.status {
             JobStatus::Queued => {
-                let err = problem("cancelled", "Cancelled", 409, "the job was cancelled before it started");
+                let err = problem(
+                    "cancelled",
+                    "Cancelled",
+                    409,
+                    "the job was cancelled before it started",
+                );
                 if self.inner.store.cancel_queued(id, &err).await? {
                     self.inner.done.send_modify(|n| *n += 1);
                     return self.get(id).await;
@@ -313,7 +345,11 @@ impl JobSystem {
                 }
                 Ok(None) => {
                     drop(permit);
-                    let _ = tokio::time::timeout(Duration::from_millis(500), self.inner.wake.notified()).await;
+                    let _ = tokio::time::timeout(
+                        Duration::from_millis(500),
+                        self.inner.wake.notified(),
+                    )
+                    .await;
                 }
                 Err(e) => {
                     drop(permit);
@@ -325,8 +361,15 @@ impl JobSystem {
     }
 
     async fn run(&self, job: JobRecord) {
-        let ctx = Arc::new(JobContext::new(self.inner.settings.job_time_limit, self.inner.pool.clone()));
-        self.inner.running.lock().expect("running map").insert(job.id.clone(), ctx.clone());
+        let ctx = Arc::new(JobContext::new(
+            self.inner.settings.job_time_limit,
+            self.inner.pool.clone(),
+        ));
+        self.inner
+            .running
+            .lock()
+            .expect("running map")
+            .insert(job.id.clone(), ctx.clone());
         let (tx, mut rx) = oneshot::channel();
         let exec = self.inner.exec.clone();
         let (kind, request) = (job.kind, job.request.clone());
@@ -334,7 +377,8 @@ impl JobSystem {
         let started = Instant::now();
         tracing::info!(job = %job.id, kind = kind.as_str(), "job started");
         self.inner.pool.spawn(move || {
-            let out = std::panic::catch_unwind(AssertUnwindSafe(|| exec.execute(kind, &request, &c)));
+            let out =
+                std::panic::catch_unwind(AssertUnwindSafe(|| exec.execute(kind, &request, &c)));
             let _ = tx.send(out);
         });
         let limit = self.inner.settings.job_time_limit + Duration::from_secs(5);
@@ -358,7 +402,12 @@ impl JobSystem {
             Some(Ok(Err(JobFailure::Cancelled))) => (
                 JobStatus::Cancelled,
                 None,
-                Some(problem("cancelled", "Cancelled", 409, "the job was cancelled while running")),
+                Some(problem(
+                    "cancelled",
+                    "Cancelled",
+                    409,
+                    "the job was cancelled while running",
+                )),
             ),
             Some(Ok(Err(JobFailure::TimedOut))) => (
                 JobStatus::Failed,
@@ -367,21 +416,36 @@ impl JobSystem {
                     "time-limit",
                     "Time limit exceeded",
                     422,
-                    &format!("the job ran longer than its limit of {} s", self.inner.settings.job_time_limit.as_secs()),
+                    &format!(
+                        "the job ran longer than its limit of {} s",
+                        self.inner.settings.job_time_limit.as_secs()
+                    ),
                 )),
             ),
-            Some(Ok(Err(JobFailure::Failed { title, detail }))) => {
-                (JobStatus::Failed, None, Some(problem("job-failed", &title, 422, &detail)))
-            }
+            Some(Ok(Err(JobFailure::Failed { title, detail }))) => (
+                JobStatus::Failed,
+                None,
+                Some(problem("job-failed", &title, 422, &detail)),
+            ),
             Some(Err(_panic)) => (
                 JobStatus::Failed,
                 None,
-                Some(problem("internal", "Internal error", 500, "the computation failed unexpectedly; the error was logged")),
+                Some(problem(
+                    "internal",
+                    "Internal error",
+                    500,
+                    "the computation failed unexpectedly; the error was logged",
+                )),
             ),
             None => (
                 JobStatus::Failed,
                 None,
-                Some(problem("internal", "Internal error", 500, "the worker stopped without a result")),
+                Some(problem(
+                    "internal",
+                    "Internal error",
+                    500,
+                    "the worker stopped without a result",
+                )),
             ),
         };
         if status == JobStatus::Failed && error.as_ref().is_some_and(|e| e["status"] == 500) {
@@ -389,11 +453,20 @@ impl JobSystem {
         }
         // at shutdown past the grace period the process exits before this; the job
         // stays 'running' in the store and is re-queued at the next start
-        match self.inner.store.finish(&job.id, status, result.as_ref(), error.as_ref()).await {
+        match self
+            .inner
+            .store
+            .finish(&job.id, status, result.as_ref(), error.as_ref())
+            .await
+        {
             Ok(_) => {}
             Err(e) => tracing::error!(job = %job.id, error = %e, "cannot record a finished job"),
         }
-        self.inner.running.lock().expect("running map").remove(&job.id);
+        self.inner
+            .running
+            .lock()
+            .expect("running map")
+            .remove(&job.id);
         tracing::info!(job = %job.id, status = status.as_str(), ms = started.elapsed().as_millis() as u64, "job finished");
         self.inner.done.send_modify(|n| *n += 1);
         self.inner.wake.notify_one();
@@ -404,7 +477,8 @@ impl JobSystem {
         loop {
             tick.tick().await;
             let cutoff = chrono::Utc::now()
-                - chrono::Duration::from_std(self.inner.settings.retention).unwrap_or(chrono::Duration::days(1));
+                - chrono::Duration::from_std(self.inner.settings.retention)
+                    .unwrap_or(chrono::Duration::days(1));
             let cutoff = cutoff.to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
             match self.inner.store.prune(&cutoff).await {
                 Ok(0) => {}

@@ -133,7 +133,7 @@ impl Params {
         non_negative("leg_damping", self.leg_damping)?;
         positive("leg_length", self.leg_length)?;
         finite("touchdown_angle_deg", self.touchdown_angle)?;
-        if !(self.touchdown_angle > 0.0 && self.touchdown_angle < PI / 2.0) {
+        if self.touchdown_angle <= 0.0 || self.touchdown_angle >= PI / 2.0 {
             return Err(ParamError::new(
                 "touchdown_angle_deg",
                 format!(
@@ -304,7 +304,7 @@ impl Touchdown {
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("initial.speed", self.speed)?;
         finite("initial.angle_deg", self.angle)?;
-        if !(self.angle.abs() < PI / 2.0) {
+        if self.angle.abs() >= PI / 2.0 {
             return Err(ParamError::new(
                 "initial.angle_deg",
                 "must be in (-90, 90) degrees",

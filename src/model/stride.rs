@@ -566,11 +566,9 @@ impl Simulation {
                 let (t, s) = self
                     .solver
                     .locate(sys, g0[i], g1[i], |t, s| event_value(sys, t, s, i));
-                if kind == Kind::Apex {
-                    if s[Y] >= y_td {
-                        acc.see(sys, &s);
-                        continue;
-                    }
+                if kind == Kind::Apex && s[Y] >= y_td {
+                    acc.see(sys, &s);
+                    continue;
                 }
                 if term.as_ref().is_none_or(|(_, tt, _)| t < *tt) {
                     term = Some((i, t, s));

@@ -1,0 +1,585 @@
+//! Every route and every error shape, through `tower::ServiceExt::oneshot`.
+
+use axum::body::Body;
+use axum::http::{header, Request, StatusCode};
+use axum::Router;
+use biandan::api::{self, AppState, HttpSettings};
+use biandan::jobs::{JobSystem, Settings, SqliteStore};
+use http_body_util::BodyExt;
+use serde_json::{json, Value};
+use std::sync::Arc;
+use std::time::Duration;
+use tower::ServiceExt;
+
+mod common;
+
+async fn app_with(settings: Settings, http: HttpSettings) -> (Router, JobSystem) {
+    let dir = common::temp_dir("api");
+    let store = SqliteStore::open(&dir).await.unwrap();
+    let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings)
+        .await
+        .unwrap();
+    (api::app(AppState { jobs: jobs.clone() }, &http), jobs)
+}
+
+async fn app() -> Router {
+    app_with(
+        Settings {
+            workers: 2,
+            ..Settings::default()
+        },
+        HttpSettings::default(),
+    )
+    .await
+    .0
+}
+
+struct Out {
+    status: StatusCode,
+    headers: axum::http::HeaderMap,
+    body: Vec<u8>,
+}
+
+impl Out {
+    fn json(&self) -> Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|_| panic!("not JSON: {}", String::from_utf8_lossy(&self.body)))
+    }
+    fn is_problem(&self) -> bool {
+        self.headers
+            .get(header::CONTENT_TYPE)
+            .map(|v| v == "application/problem+json")
+            .unwrap_or(false)
+    }
+}
+
+async fn call(app: &Router, req: Request<Body>) -> Out {
+    let resp = app.clone().oneshot(req).await.unwrap();
+    let status = resp.status();
+    let headers = resp.headers().clone();
+    let body = resp
+        .into_body()
+        .collect()
+        .await
+        .unwrap()
+        .to_bytes()
+        .to_vec();
+    Out {
+        status,
+        headers,
+        body,
+    }
+}
+
+fn post_json(path: &str, body: &str) -> Request<Body> {
+    Request::post(path)
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap()
+}
+
+fn get(path: &str) -> Request<Body> {
+    Request::get(path).body(Body::empty()).unwrap()
+}
+
+#[tokio::test]
+async fn posting_a_simulation_answers_202_with_location_and_the_normalized_request() {
+    let app = app().await;
+    let out = call(&app, post_json("/v1/simulations", r#"{"strides": 5}"#)).await;
+    assert_eq!(out.status, StatusCode::ACCEPTED);
+    let job = out.json();
+    let loc = out.headers.get(header::LOCATION).unwrap().to_str().unwrap();
+    assert_eq!(loc, format!("/v1/jobs/{}", job["id"].as_str().unwrap()));
+    assert_eq!(job["kind"], "simulation");
+    assert!(["queued", "running", "succeeded"].contains(&job["status"].as_str().unwrap()));
+    // defaults filled in
+    assert_eq!(job["request"]["model"]["body_mass"], 78.8);
+    assert_eq!(job["request"]["model"]["preset"], "kram-poles");
+    assert_eq!(job["request"]["measure_strides"], 5);
+    assert_eq!(job["request"]["initial"]["angle_deg"], 10.6);
+    assert!(out.headers.get("x-request-id").is_some());
+}
+
+#[tokio::test]
+async fn prefer_wait_answers_201_with_the_finished_job() {
+    let app = app().await;
+    let req = Request::post("/v1/simulations")
+        .header(header::CONTENT_TYPE, "application/json")
+        .header("prefer", "wait=30")
+        .body(Body::from(
+            r#"{"strides": 12, "measure_strides": 4, "sample_hz": 200}"#,
+        ))
+        .unwrap();
+    let out = call(&app, req).await;
+    assert_eq!(out.status, StatusCode::CREATED);
+    let job = out.json();
+    assert_eq!(job["status"], "succeeded");
+    assert_eq!(job["progress"], 1.0);
+    let r = &job["result"];
+    assert_eq!(r["outcome"]["status"], "completed");
+    assert_eq!(r["strides"].as_array().unwrap().len(), 12);
+    let f = r["summary"]["peak_load_force"].as_f64().unwrap();
+    assert!(f > 140.0 && f < 260.0, "{f}");
+    let t = r["trajectory"]["t"].as_array().unwrap();
+    assert!(t.len() > 100);
+    assert_eq!(r["trajectory"]["phase"][0], "stance");
+
+    // and GET /v1/jobs/{id} gives the same job
+    let id = job["id"].as_str().unwrap();
+    let again = call(&app, get(&format!("/v1/jobs/{id}"))).await;
+    assert_eq!(again.status, StatusCode::OK);
+    assert_eq!(again.json()["result"], job["result"]);
+}
+
+#[tokio::test]
+async fn identical_requests_give_identical_results() {
+    let app = app().await;
+    let mk = || {
+        Request::post("/v1/simulations")
+            .header(header::CONTENT_TYPE, "application/json")
+            .header("prefer", "wait=30")
+            .body(Body::from(
+                r#"{"strides": 8, "model": {"suspension_stiffness": 900}}"#,
+            ))
+            .unwrap()
+    };
+    let a = call(&app, mk()).await.json();
+    let b = call(&app, mk()).await.json();
+    assert_ne!(a["id"], b["id"]);
+    assert_eq!(a["result"], b["result"]);
+}
+
+#[tokio::test]
+async fn a_gait_that_falls_is_a_succeeded_job_whose_result_says_so() {
+    let app = app().await;
+    let req = Request::post("/v1/simulations")
+        .header(header::CONTENT_TYPE, "application/json")
+        .header("prefer", "wait=30")
+        .body(Body::from(r#"{"strides": 50, "model": {"preset": "ch5-stability", "hip_torque": {"law": "constant", "torque": -400}}}"#))
+        .unwrap();
+    let job = call(&app, req).await.json();
+    assert_eq!(job["status"], "succeeded");
+    assert_eq!(job["result"]["outcome"]["status"], "fell");
+    assert!(job["result"]["outcome"]["reason"].is_string());
+    assert!(job["result"]["outcome"]["time"].as_f64().unwrap() > 0.0);
+}
+
+#[tokio::test]
+async fn invalid_values_answer_422_naming_the_field_and_enqueue_nothing() {
+    let app = app().await;
+    let cases = [
+        (r#"{"model": {"body_mass": -1}}"#, "model.body_mass"),
+        (r#"{"model": {"body_mass": 0}}"#, "model.body_mass"),
+        (r#"{"model": {"load_mass": -0.5}}"#, "model.load_mass"),
+        (r#"{"model": {"leg_length": 0}}"#, "model.leg_length"),
+        (
+            r#"{"model": {"touchdown_angle_deg": 90}}"#,
+            "model.touchdown_angle_deg",
+        ),
+        (
+            r#"{"model": {"touchdown_angle_deg": 0}}"#,
+            "model.touchdown_angle_deg",
+        ),
+        (
+            r#"{"model": {"suspension_stiffness": -5}}"#,
+            "model.suspension_stiffness",
+        ),
+        (r#"{"model": {"leg_damping": -5}}"#, "model.leg_damping"),
+        (r#"{"model": {"gravity": 0}}"#, "model.gravity"),
+        (
+            r#"{"model": {"hip_torque": {"law": "velocity_feedback", "target_speed": 0}}}"#,
+            "model.hip_torque.target_speed",
+        ),
+        (r#"{"initial": {"speed": -3}}"#, "initial.speed"),
+        (r#"{"initial": {"angle_deg": 95}}"#, "initial.angle_deg"),
+        (r#"{"strides": 0}"#, "strides"),
+        (r#"{"strides": 20001}"#, "strides"),
+        (r#"{"strides": 5, "measure_strides": 6}"#, "measure_strides"),
+        (r#"{"sample_hz": 20000}"#, "sample_hz"),
+        (r#"{"tolerance": 0.1}"#, "tolerance"),
+        (r#"{"model": {"body_mass": "heavy"}}"#, "model.body_mass"),
+        (r#"{"model": {"bodymass": 70}}"#, "model.bodymass"),
+        (r#"{"model": {"preset": "nope"}}"#, "model.preset"),
+        (r#"{"strides": -1}"#, "strides"),
+    ];
+    for (body, field) in cases {
+        let out = call(&app, post_json("/v1/simulations", body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert!(out.is_problem(), "{body}");
+        let p = out.json();
+        assert_eq!(p["status"], 422);
+        assert_eq!(p["errors"][0]["field"], field, "{body}: {p}");
+    }
+    let list = call(&app, get("/v1/jobs")).await.json();
+    assert_eq!(
+        list["jobs"].as_array().unwrap().len(),
+        0,
+        "nothing enqueued"
+    );
+}
+
+#[tokio::test]
+async fn malformed_bodies_answer_problem_json() {
+    let app = app_with(
+        Settings {
+            workers: 1,
+            ..Settings::default()
+        },
+        HttpSettings {
+            body_limit: 4096,
+            ..HttpSettings::default()
+        },
+    )
+    .await
+    .0;
+    // syntax error → 400
+    let out = call(&app, post_json("/v1/simulations", r#"{"strides": "#)).await;
+    assert_eq!(out.status, StatusCode::BAD_REQUEST);
+    assert!(out.is_problem());
+    // nested deeper than serde_json's 128 levels → 400
+    let deep = format!("{}{}", "[".repeat(200), "]".repeat(200));
+    let out = call(&app, post_json("/v1/simulations", &deep)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::BAD_REQUEST,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    // not JSON → 415
+    let req = Request::post("/v1/simulations")
+        .header(header::CONTENT_TYPE, "text/plain")
+        .body(Body::from("{}"))
+        .unwrap();
+    let out = call(&app, req).await;
+    assert_eq!(out.status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    assert!(out.is_problem());
+    // over the limit → 413
+    let big = format!(r#"{{"model": {{}}, "pad": "{}"}}"#, "x".repeat(10_000));
+    let out = call(&app, post_json("/v1/simulations", &big)).await;
+    assert_eq!(out.status, StatusCode::PAYLOAD_TOO_LARGE);
+    assert!(out.is_problem());
+}
+
+#[tokio::test]
+async fn unknown_routes_methods_and_jobs_answer_problem_json() {
+    let app = app().await;
+    let out = call(&app, get("/v2/nothing")).await;
+    assert_eq!(out.status, StatusCode::NOT_FOUND);
+    assert!(out.is_problem());
+    let out = call(
+        &app,
+        Request::put("/v1/simulations").body(Body::empty()).unwrap(),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::METHOD_NOT_ALLOWED);
+    assert!(out.is_problem());
+    let out = call(&app, get("/v1/jobs/0b6f0f5e-7d43-4a3c-9a8e-000000000000")).await;
+    assert_eq!(out.status, StatusCode::NOT_FOUND);
+    assert!(out.is_problem());
+    let out = call(&app, get("/v1/jobs/not-a-uuid")).await;
+    assert_eq!(out.status, StatusCode::NOT_FOUND);
+    let out = call(
+        &app,
+        Request::delete("/v1/jobs/not-a-uuid")
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::NOT_FOUND);
+    let out = call(&app, get("/v1/jobs?limit=0")).await;
+    assert_eq!(out.status, StatusCode::BAD_REQUEST);
+    assert!(out.is_problem());
+    let out = call(&app, get("/v1/jobs?status=sleeping")).await;
+    assert_eq!(out.status, StatusCode::BAD_REQUEST);
+    let out = call(&app, get("/v1/jobs?cursor=abc")).await;
+    assert_eq!(out.status, StatusCode::BAD_REQUEST);
+}
+
+#[tokio::test]
+async fn jobs_list_newest_first_with_filters_and_cursor_pagination() {
+    let app = app().await;
+    let mut ids = vec![];
+    for n in 1..=5 {
+        let out = call(
+            &app,
+            post_json("/v1/simulations", &format!(r#"{{"strides": {n}}}"#)),
+        )
+        .await;
+        ids.push(out.json()["id"].as_str().unwrap().to_string());
+    }
+    let p1 = call(&app, get("/v1/jobs?limit=2&kind=simulation"))
+        .await
+        .json();
+    let got: Vec<&str> = p1["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(got, vec![ids[4].as_str(), ids[3].as_str()]);
+    let cursor = p1["next_cursor"].as_str().unwrap();
+    let p2 = call(&app, get(&format!("/v1/jobs?limit=2&cursor={cursor}")))
+        .await
+        .json();
+    let got: Vec<&str> = p2["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(got, vec![ids[2].as_str(), ids[1].as_str()]);
+    let p3 = call(
+        &app,
+        get(&format!(
+            "/v1/jobs?limit=2&cursor={}",
+            p2["next_cursor"].as_str().unwrap()
+        )),
+    )
+    .await
+    .json();
+    assert_eq!(p3["jobs"].as_array().unwrap().len(), 1);
+    assert!(p3["next_cursor"].is_null());
+    let none = call(&app, get("/v1/jobs?kind=basin")).await.json();
+    assert_eq!(none["jobs"].as_array().unwrap().len(), 0);
+}
+
+async fn wait_status(app: &Router, id: &str, want: &str) -> Value {
+    for _ in 0..600 {
+        let j = call(app, get(&format!("/v1/jobs/{id}"))).await.json();
+        if j["status"] == want {
+            return j;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    panic!("job {id} never became {want}");
+}
+
+#[tokio::test]
+async fn cancelling_queued_running_repeated_and_finished_jobs() {
+    let (app, _jobs) = app_with(
+        Settings {
+            workers: 1,
+            ..Settings::default()
+        },
+        HttpSettings::default(),
+    )
+    .await;
+    // a long job occupies the only worker; the next one waits in the queue
+    let long = call(
+        &app,
+        post_json(
+            "/v1/simulations",
+            r#"{"strides": 20000, "tolerance": 1e-12}"#,
+        ),
+    )
+    .await
+    .json();
+    let queued = call(&app, post_json("/v1/simulations", r#"{"strides": 3}"#))
+        .await
+        .json();
+    let long_id = long["id"].as_str().unwrap();
+    let q_id = queued["id"].as_str().unwrap();
+    wait_status(&app, long_id, "running").await;
+
+    let out = call(
+        &app,
+        Request::delete(format!("/v1/jobs/{q_id}"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::OK);
+    assert_eq!(out.json()["status"], "cancelled");
+    // idempotent
+    let out = call(
+        &app,
+        Request::delete(format!("/v1/jobs/{q_id}"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::OK);
+    assert_eq!(out.json()["status"], "cancelled");
+
+    // running: cancelled within 1 s
+    let t = std::time::Instant::now();
+    let out = call(
+        &app,
+        Request::delete(format!("/v1/jobs/{long_id}"))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(
+        out.status,
+        StatusCode::OK,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    assert_eq!(out.json()["status"], "cancelled");
+    assert!(
+        t.elapsed() < Duration::from_secs(1),
+        "took {:?}",
+        t.elapsed()
+    );
+    assert_eq!(out.json()["error"]["status"], 409);
+
+    // finished: 409
+    let req = Request::post("/v1/simulations")
+        .header(header::CONTENT_TYPE, "application/json")
+        .header("prefer", "wait=30")
+        .body(Body::from(r#"{"strides": 2}"#))
+        .unwrap();
+    let done = call(&app, req).await.json();
+    assert_eq!(done["status"], "succeeded");
+    let out = call(
+        &app,
+        Request::delete(format!("/v1/jobs/{}", done["id"].as_str().unwrap()))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::CONFLICT);
+    assert!(out.is_problem());
+}
+
+#[tokio::test]
+async fn a_full_queue_answers_503_with_retry_after() {
+    let (app, _jobs) = app_with(
+        Settings {
+            workers: 1,
+            queue_capacity: 2,
+            ..Settings::default()
+        },
+        HttpSettings::default(),
+    )
+    .await;
+    let long = call(
+        &app,
+        post_json(
+            "/v1/simulations",
+            r#"{"strides": 20000, "tolerance": 1e-12}"#,
+        ),
+    )
+    .await
+    .json();
+    wait_status(&app, long["id"].as_str().unwrap(), "running").await;
+    for _ in 0..2 {
+        assert_eq!(
+            call(&app, post_json("/v1/simulations", r#"{"strides": 2}"#))
+                .await
+                .status,
+            StatusCode::ACCEPTED
+        );
+    }
+    let out = call(&app, post_json("/v1/simulations", r#"{"strides": 2}"#)).await;
+    assert_eq!(out.status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(out.is_problem());
+    let ra: u64 = out
+        .headers
+        .get(header::RETRY_AFTER)
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(ra >= 1);
+    let ready = call(&app, get("/readyz")).await;
+    assert_eq!(ready.status, StatusCode::SERVICE_UNAVAILABLE);
+    let _ = call(
+        &app,
+        Request::delete(format!("/v1/jobs/{}", long["id"].as_str().unwrap()))
+            .body(Body::empty())
+            .unwrap(),
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn reference_routes_health_spec_and_docs() {
+    let app = app().await;
+    let presets = call(&app, get("/v1/presets")).await;
+    assert_eq!(presets.status, StatusCode::OK);
+    let names: Vec<String> = presets
+        .json()
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        ["kram-poles", "ch4-energetics", "ch4-rigid", "ch5-stability"]
+    );
+    assert_eq!(presets.json()[2]["model"]["suspension_stiffness"], 500000.0);
+    assert_eq!(
+        call(&app, get("/healthz")).await.json(),
+        json!({"status": "ok"})
+    );
+    assert_eq!(call(&app, get("/readyz")).await.status, StatusCode::OK);
+    let spec = call(&app, get("/openapi.json")).await;
+    assert_eq!(spec.status, StatusCode::OK);
+    assert_eq!(String::from_utf8(spec.body).unwrap(), api::openapi_json());
+    let docs = call(&app, get("/docs/")).await;
+    assert_eq!(docs.status, StatusCode::OK);
+    assert!(String::from_utf8_lossy(&docs.body).contains("swagger"));
+    let index = call(&app, get("/")).await;
+    assert_eq!(index.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn responses_are_gzipped_when_asked() {
+    let app = app().await;
+    let req = Request::get("/openapi.json")
+        .header(header::ACCEPT_ENCODING, "gzip")
+        .body(Body::empty())
+        .unwrap();
+    let out = call(&app, req).await;
+    assert_eq!(out.headers.get(header::CONTENT_ENCODING).unwrap(), "gzip");
+}
+
+#[tokio::test]
+async fn cors_is_off_unless_an_origin_is_allowed() {
+    let app = app().await;
+    let req = Request::get("/healthz")
+        .header(header::ORIGIN, "https://evil.example")
+        .body(Body::empty())
+        .unwrap();
+    let out = call(&app, req).await;
+    assert!(out
+        .headers
+        .get(header::ACCESS_CONTROL_ALLOW_ORIGIN)
+        .is_none());
+    let app2 = app_with(
+        Settings {
+            workers: 1,
+            ..Settings::default()
+        },
+        HttpSettings {
+            cors_origins: vec!["https://lab.example".into()],
+            ..HttpSettings::default()
+        },
+    )
+    .await
+    .0;
+    let req = Request::get("/healthz")
+        .header(header::ORIGIN, "https://lab.example")
+        .body(Body::empty())
+        .unwrap();
+    let out = call(&app2, req).await;
+    assert_eq!(
+        out.headers
+            .get(header::ACCESS_CONTROL_ALLOW_ORIGIN)
+            .unwrap(),
+        "https://lab.example"
+    );
+    let req = Request::get("/healthz")
+        .header(header::ORIGIN, "https://evil.example")
+        .body(Body::empty())
+        .unwrap();
+    let out = call(&app2, req).await;
+    assert!(out
+        .headers
+        .get(header::ACCESS_CONTROL_ALLOW_ORIGIN)
+        .is_none());
+}
