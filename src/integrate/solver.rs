@@ -39,6 +39,11 @@ pub struct Options {
     pub h_max: f64,
     /// Hard cap on attempted steps in one `step` call (guards a stalled solve).
     pub max_attempts: u32,
+    /// How many leading components enter the error norm (and the starting-step
+    /// estimate); the rest — quadratures that do not feed back into the dynamics —
+    /// are carried along uncontrolled, as CVODES does with `errconQ = false`.
+    /// `usize::MAX`: all.
+    pub controlled: usize,
 }
 
 impl Default for Options {
@@ -49,6 +54,7 @@ impl Default for Options {
             atol: 1e-12,
             h_max: f64::INFINITY,
             max_attempts: 10_000,
+            controlled: usize::MAX,
         }
     }
 }
@@ -209,7 +215,8 @@ impl<const N: usize> Solver<N> {
     fn initial_step<S: OdeSystem<N>>(&mut self, sys: &S) -> f64 {
         let mut dnf = 0.0;
         let mut dny = 0.0;
-        for i in 0..N {
+        let nc = self.opts.controlled.min(N);
+        for i in 0..nc {
             let sk = self.opts.atol + self.opts.rtol * self.y[i].abs();
             dnf += (self.f[i] / sk).powi(2);
             dny += (self.y[i] / sk).powi(2);
@@ -228,7 +235,7 @@ impl<const N: usize> Solver<N> {
         sys.rhs(self.t + h, &y1, &mut f1);
         self.stats.rhs_evals += 1;
         let mut der2 = 0.0;
-        for i in 0..N {
+        for i in 0..nc {
             let sk = self.opts.atol + self.opts.rtol * self.y[i].abs();
             der2 += ((f1[i] - self.f[i]) / sk).powi(2);
         }
@@ -308,13 +315,7 @@ impl<const N: usize> Solver<N> {
         self.k[0] = self.f;
         let mut ys = [0.0; N];
         for s in 1..7 {
-            for i in 0..N {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += DP5_A[s][j] * self.k[j][i];
-                }
-                ys[i] = self.y[i] + h * acc;
-            }
+            combine(&mut ys, &self.y, h, &DP5_A[s][..s], &self.k);
             let mut ks = [0.0; N];
             sys.rhs(self.t + DP5_C[s] * h, &ys, &mut ks);
             self.k[s] = ks;
@@ -323,15 +324,14 @@ impl<const N: usize> Solver<N> {
         // stage 6 was evaluated at y_new (FSAL): ys holds y_new
         *y_new = ys;
         let mut err = 0.0;
-        for i in 0..N {
-            let mut e = 0.0;
-            for j in 0..7 {
-                e += DP5_E[j] * self.k[j][i];
-            }
+        let mut e = [0.0; N];
+        combine(&mut e, &[0.0; N], 1.0, &DP5_E, &self.k);
+        let nc = self.opts.controlled.min(N);
+        for i in 0..nc {
             let sk = self.sk(self.y[i], y_new[i]);
-            err += (h * e / sk).powi(2);
+            err += (h * e[i] / sk).powi(2);
         }
-        let err = (err / N as f64).sqrt();
+        let err = (err / nc as f64).sqrt();
         if y_new.iter().all(|v| v.is_finite()) {
             err
         } else {
@@ -343,40 +343,27 @@ impl<const N: usize> Solver<N> {
         self.k[0] = self.f;
         let mut ys = [0.0; N];
         for s in 1..DP8_STAGES {
-            for i in 0..N {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += DP8_A[s][j] * self.k[j][i];
-                }
-                ys[i] = self.y[i] + h * acc;
-            }
+            combine(&mut ys, &self.y, h, &DP8_A[s][..s], &self.k);
             let mut ks = [0.0; N];
             sys.rhs(self.t + DP8_C[s] * h, &ys, &mut ks);
             self.k[s] = ks;
         }
-        for i in 0..N {
-            let mut acc = 0.0;
-            for j in 0..DP8_STAGES {
-                acc += DP8_A[12][j] * self.k[j][i];
-            }
-            y_new[i] = self.y[i] + h * acc;
-        }
+        combine(y_new, &self.y, h, &DP8_A[12][..DP8_STAGES], &self.k);
         let mut k12 = [0.0; N];
         sys.rhs(self.t + h, y_new, &mut k12);
         self.k[12] = k12;
         self.stats.rhs_evals += 12;
         let mut err5 = 0.0;
         let mut err3 = 0.0;
-        for i in 0..N {
+        let mut e3 = [0.0; N];
+        let mut e5 = [0.0; N];
+        combine(&mut e3, &[0.0; N], 1.0, &DP8_E3, &self.k);
+        combine(&mut e5, &[0.0; N], 1.0, &DP8_E5, &self.k);
+        let nc = self.opts.controlled.min(N);
+        for i in 0..nc {
             let sk = self.sk(self.y[i], y_new[i]);
-            let mut e3 = 0.0;
-            let mut e5 = 0.0;
-            for j in 0..DP8_STAGES {
-                e3 += DP8_E3[j] * self.k[j][i];
-                e5 += DP8_E5[j] * self.k[j][i];
-            }
-            err3 += (e3 / sk).powi(2);
-            err5 += (e5 / sk).powi(2);
+            err3 += (e3[i] / sk).powi(2);
+            err5 += (e5[i] / sk).powi(2);
         }
         if !y_new.iter().all(|v| v.is_finite()) || !k12.iter().all(|v| v.is_finite()) {
             return f64::NAN;
@@ -385,7 +372,7 @@ impl<const N: usize> Solver<N> {
         if deno <= 0.0 {
             deno = 1.0;
         }
-        h.abs() * err5 * (1.0 / (N as f64 * deno)).sqrt()
+        h.abs() * err5 * (1.0 / (nc as f64 * deno)).sqrt()
     }
 
     fn prepare_dense<S: OdeSystem<N>>(&mut self, sys: &S) {
@@ -396,6 +383,8 @@ impl<const N: usize> Solver<N> {
         let (y0, y1, f0, f1) = (self.y0, self.y, self.k[0], self.f);
         match self.opts.method {
             Method::Dopri5 => {
+                let mut d4 = [0.0; N];
+                combine(&mut d4, &[0.0; N], h, &DP5_D, &self.k);
                 for i in 0..N {
                     let ydiff = y1[i] - y0[i];
                     let bspl = h * f0[i] - ydiff;
@@ -403,23 +392,13 @@ impl<const N: usize> Solver<N> {
                     self.dense[1][i] = ydiff;
                     self.dense[2][i] = bspl;
                     self.dense[3][i] = ydiff - h * f1[i] - bspl;
-                    let mut acc = 0.0;
-                    for j in 0..7 {
-                        acc += DP5_D[j] * self.k[j][i];
-                    }
-                    self.dense[4][i] = h * acc;
                 }
+                self.dense[4] = d4;
             }
             Method::Dop853 => {
                 let mut ys = [0.0; N];
                 for s in 13..16 {
-                    for i in 0..N {
-                        let mut acc = 0.0;
-                        for j in 0..s {
-                            acc += DP8_A[s][j] * self.k[j][i];
-                        }
-                        ys[i] = y0[i] + h * acc;
-                    }
+                    combine(&mut ys, &y0, h, &DP8_A[s][..s], &self.k);
                     let mut ks = [0.0; N];
                     sys.rhs(self.t0 + DP8_C[s] * h, &ys, &mut ks);
                     self.k[s] = ks;
@@ -430,13 +409,11 @@ impl<const N: usize> Solver<N> {
                     self.dense[0][i] = dy;
                     self.dense[1][i] = h * f0[i] - dy;
                     self.dense[2][i] = 2.0 * dy - h * (f1[i] + f0[i]);
-                    for r in 0..4 {
-                        let mut acc = 0.0;
-                        for j in 0..16 {
-                            acc += DP8_D[r][j] * self.k[j][i];
-                        }
-                        self.dense[3 + r][i] = h * acc;
-                    }
+                }
+                for r in 0..4 {
+                    let mut d = [0.0; N];
+                    combine(&mut d, &[0.0; N], h, &DP8_D[r], &self.k);
+                    self.dense[3 + r] = d;
                 }
             }
         }
@@ -488,6 +465,20 @@ impl<const N: usize> Solver<N> {
         sys: &S,
         g0: f64,
         g1: f64,
+        g: G,
+    ) -> (f64, [f64; N]) {
+        self.locate_within(sys, g0, g1, 0.0, g)
+    }
+
+    /// As [`Solver::locate`], stopping once the bracket is shorter than `t_tol`
+    /// (s) or machine precision, whichever is larger. A loose `t_tol` suits
+    /// extrema, whose value is insensitive to the time to first order.
+    pub fn locate_within<S: OdeSystem<N>, G: FnMut(f64, &[f64; N]) -> f64>(
+        &mut self,
+        sys: &S,
+        g0: f64,
+        g1: f64,
+        t_tol: f64,
         mut g: G,
     ) -> (f64, [f64; N]) {
         let (mut a, mut b) = (self.t0, self.t);
@@ -498,7 +489,7 @@ impl<const N: usize> Solver<N> {
         let mut side = 0i8;
         let mut best = (b, self.y);
         for _ in 0..ROOT_MAX_ITER {
-            let tol = 4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300);
+            let tol = (4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300)).max(t_tol);
             if (b - a).abs() <= tol {
                 break;
             }
@@ -535,5 +526,29 @@ impl<const N: usize> Solver<N> {
             best = (b, self.dense(sys, b));
         }
         best
+    }
+}
+
+/// `out = base + h · Σⱼ wⱼ kⱼ`, skipping zero weights; the inner loop runs over the
+/// state (contiguous, fixed length) so it unrolls and vectorises.
+#[inline(always)]
+fn combine<const N: usize>(
+    out: &mut [f64; N],
+    base: &[f64; N],
+    h: f64,
+    w: &[f64],
+    k: &[[f64; N]; 16],
+) {
+    let mut acc = [0.0; N];
+    for (j, &wj) in w.iter().enumerate() {
+        if wj != 0.0 {
+            let kj = &k[j];
+            for i in 0..N {
+                acc[i] += wj * kj[i];
+            }
+        }
+    }
+    for i in 0..N {
+        out[i] = base[i] + h * acc[i];
     }
 }

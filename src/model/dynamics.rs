@@ -119,6 +119,8 @@ pub struct Dynamics {
     pub p: Params,
     /// Current phase.
     pub phase: Phase,
+    /// `l₀ sin β` (m), the touchdown height.
+    pub touchdown_height: f64,
     inv_m: f64,
     inv_load: f64,
 }
@@ -129,6 +131,7 @@ impl Dynamics {
         Dynamics {
             p,
             phase,
+            touchdown_height: p.touchdown_height(),
             inv_m: 1.0 / p.body_mass,
             inv_load: if p.load_mass > 0.0 {
                 1.0 / p.load_mass

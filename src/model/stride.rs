@@ -33,25 +33,26 @@ pub struct SimOptions {
 }
 
 impl Default for SimOptions {
+    /// `with_rtol(1e-9)`.
     fn default() -> Self {
-        SimOptions {
-            integrator: Options::default(),
-            max_phase_time: 5.0,
-        }
+        SimOptions::with_rtol(1e-9)
     }
 }
 
 impl SimOptions {
-    /// DOP853 at relative tolerance `rtol` (absolute `rtol · 1e-3`).
+    /// DOP853 at relative tolerance `rtol`, absolute tolerance `rtol` (in SI units:
+    /// the state is O(1) m and m/s), error control on the six dynamical components
+    /// (the quadratures `W`, `Q` follow uncontrolled).
     pub fn with_rtol(rtol: f64) -> Self {
         SimOptions {
             integrator: Options {
                 method: Method::Dop853,
                 rtol,
-                atol: rtol * 1e-3,
+                atol: rtol,
+                controlled: 6,
                 ..Options::default()
             },
-            ..SimOptions::default()
+            max_phase_time: 5.0,
         }
     }
 }
@@ -278,6 +279,11 @@ impl Acc {
     }
 }
 
+/// Time tolerance (s) for locating extrema: an error `δt` changes the extreme
+/// value only by `½ |f''| δt²` — for the load force (|f''| ≲ 1e5 N/s²) under
+/// 1e-7 N, for heights under 1e-11 m.
+const EXTREMUM_T_TOL: f64 = 1e-6;
+
 /// Number of event functions per phase (terminal and extrema).
 const N_EVENTS: usize = 6;
 
@@ -303,7 +309,7 @@ fn events(sys: &Dynamics, s: &State, ds: &State, out: &mut [f64; N_EVENTS]) {
             out[5] = dforce;
         }
         Phase::Flight => {
-            out[0] = s[Y] - p.touchdown_height();
+            out[0] = s[Y] - sys.touchdown_height;
             out[1] = s[VY];
             out[2] = if p.single_mass() { 0.0 } else { s[VYU] };
             out[3] = dforce;
@@ -589,11 +595,13 @@ impl Simulation {
                 }
             }
             if Direction::Either.crossed(tr0, tr1) {
-                let (t, s) = self.solver.locate(sys, tr0, tr1, |t, s| {
-                    let mut ds = [0.0; DIM];
-                    crate::integrate::OdeSystem::rhs(sys, t, s, &mut ds);
-                    torque_rate(sys, &ds)
-                });
+                let (t, s) = self
+                    .solver
+                    .locate_within(sys, tr0, tr1, EXTREMUM_T_TOL, |t, s| {
+                        let mut ds = [0.0; DIM];
+                        crate::integrate::OdeSystem::rhs(sys, t, s, &mut ds);
+                        torque_rate(sys, &ds)
+                    });
                 if t <= t_end {
                     acc.see(sys, &s);
                 }
