@@ -7,6 +7,7 @@
 //! (`model`, `integrate`, `analysis`, `pole`) know nothing of HTTP, async,
 //! storage or JSON (a test keeps it so).
 
+pub mod analysis;
 pub mod api;
 pub mod integrate;
 pub mod jobs;

@@ -583,3 +583,108 @@ async fn cors_is_off_unless_an_origin_is_allowed() {
         .get(header::ACCESS_CONTROL_ALLOW_ORIGIN)
         .is_none());
 }
+
+fn waiting(path: &str, body: &str) -> Request<Body> {
+    Request::post(path)
+        .header(header::CONTENT_TYPE, "application/json")
+        .header("prefer", "wait=60")
+        .body(Body::from(body.to_string()))
+        .unwrap()
+}
+
+#[tokio::test]
+async fn fixed_point_jobs_return_the_gait_and_its_multipliers() {
+    let app = app().await;
+    let out = call(
+        &app,
+        waiting(
+            "/v1/fixed-points",
+            r#"{"model": {"suspension_damping": 100}}"#,
+        ),
+    )
+    .await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let r = &out.json()["result"];
+    assert_eq!(r["converged"], true);
+    assert_eq!(r["period"], 1);
+    assert_eq!(r["stable"], true);
+    assert_eq!(r["stability"], "stable");
+    assert!((r["fixed_point"]["speed"].as_f64().unwrap() - 3.063).abs() < 0.01);
+    assert!((r["fixed_point"]["angle_deg"].as_f64().unwrap() - 15.51).abs() < 0.05);
+    assert_eq!(r["eigenvalues"].as_array().unwrap().len(), 4);
+    assert_eq!(r["jacobian"].as_array().unwrap().len(), 4);
+    assert!(r["max_modulus"].as_f64().unwrap() < 1.0);
+    assert!(r["summary"]["peak_load_force"].as_f64().unwrap() > 147.0);
+    // single-mass model: a 2-D map, load fields null
+    let out = call(&app, waiting("/v1/fixed-points", r#"{"model": {"load_mass": 0, "body_mass": 85, "preset": "ch4-energetics", "hip_torque": {"law": "constant", "torque": 250}}}"#)).await;
+    let r = &out.json()["result"];
+    assert_eq!(r["converged"], true);
+    assert!(r["fixed_point"]["load_height"].is_null());
+    assert_eq!(r["eigenvalues"].as_array().unwrap().len(), 2);
+    // invalid
+    let out = call(&app, post_json("/v1/fixed-points", r#"{"period": 17}"#)).await;
+    assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(out.json()["errors"][0]["field"], "period");
+}
+
+#[tokio::test]
+async fn continuation_jobs_return_branches_folds_and_gaps() {
+    let app = app().await;
+    let body = r#"{"model": {"preset": "ch4-energetics", "load_mass": 0, "body_mass": 85, "hip_torque": {"law": "constant", "torque": 260}},
+                   "parameter": "hip_torque.torque", "range": {"start": 260, "stop": 170}, "step": 5}"#;
+    let out = call(&app, waiting("/v1/continuations", body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let r = &out.json()["result"];
+    assert_eq!(r["parameter"], "hip_torque.torque");
+    let pts = r["branches"][0]["points"].as_array().unwrap();
+    assert!(pts.len() > 5);
+    assert!(pts
+        .iter()
+        .all(|p| p["fixed_point"]["speed"].as_f64().unwrap() > 0.0));
+    assert!(!r["period_doublings"].as_array().unwrap().is_empty());
+    assert!(r["gaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|g| g["reason"].as_str().unwrap().starts_with("fell:")));
+    for (body, field) in [
+        (
+            r#"{"parameter": "nope", "range": {"start": 1, "stop": 2}, "step": 0.1}"#,
+            "parameter",
+        ),
+        (
+            r#"{"parameter": "hip_torque.torque", "range": {"start": 1, "stop": 2}, "step": 0.1}"#,
+            "parameter",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 100}, "step": 1}"#,
+            "range.stop",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": -100, "stop": 100}, "step": 1}"#,
+            "range.start",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 20000}, "step": 1}"#,
+            "step",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 200}, "step": 0}"#,
+            "step",
+        ),
+    ] {
+        let out = call(&app, post_json("/v1/continuations", body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
+    }
+}

@@ -3,8 +3,13 @@
 //! `run_*` runs on a worker.
 
 use super::error::ApiError;
-use super::model_dto::TouchdownDto;
+use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
 use super::types::*;
+use crate::analysis::continuation::{continue_branches, ContinuationOptions};
+use crate::analysis::{
+    find_fixed_point, AnalysisError, FixedPointOptions, JacobianMethod, Progress, ReturnMap,
+    Stability,
+};
 use crate::integrate::Method;
 use crate::jobs::{Executor, JobContext, JobFailure, JobKind};
 use crate::model::{
@@ -165,6 +170,294 @@ pub fn run_simulation(
     })
 }
 
+/// Reports to the job context; stops when the job is cancelled or timed out.
+struct CtxProgress<'a>(&'a JobContext);
+impl Progress for CtxProgress<'_> {
+    fn report(&self, f: f64) -> bool {
+        self.0.set_progress(f);
+        self.0.interrupted().is_none()
+    }
+}
+
+fn analysis_failure(e: AnalysisError, ctx: &JobContext) -> JobFailure {
+    match e {
+        AnalysisError::Stopped => ctx.interrupted().unwrap_or(JobFailure::Cancelled),
+        AnalysisError::Param(p) => JobFailure::Failed {
+            title: "Invalid parameter".into(),
+            detail: p.to_string(),
+        },
+    }
+}
+
+fn common_model(
+    model: &Option<ModelDto>,
+    initial: &Option<InitialDto>,
+) -> Result<(ModelDto, Params, InitialDto, Touchdown), ApiError> {
+    let model = model.clone().unwrap_or_default();
+    let params = model.to_params().map_err(|e| ApiError::param("model", e))?;
+    let initial = initial.clone().unwrap_or_default();
+    let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
+    Ok((model, params, initial, touchdown))
+}
+
+fn analysis_opts(tol: f64) -> SimOptions {
+    SimOptions::with_rtol(tol)
+}
+
+/// A fixed-point request, validated and resolved.
+pub struct FixedPointPlan {
+    pub params: Params,
+    pub touchdown: Touchdown,
+    pub tol: f64,
+    pub opts: FixedPointOptions,
+    pub normalized: FixedPointRequest,
+}
+
+pub fn plan_fixed_point(req: &FixedPointRequest) -> Result<FixedPointPlan, ApiError> {
+    let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
+    if let Some(k) = req.period {
+        if !(1..=16).contains(&k) {
+            return Err(ApiError::field(
+                "period",
+                format!("must be in [1, 16], got {k}"),
+            ));
+        }
+    }
+    let tol = req.tolerance.unwrap_or(1e-10);
+    check_range("tolerance", tol, limits::MIN_TOLERANCE, 1e-6)?;
+    let settle = req.settle_strides.unwrap_or(200);
+    if settle > 5000 {
+        return Err(ApiError::field(
+            "settle_strides",
+            format!("must be in [0, 5000], got {settle}"),
+        ));
+    }
+    let jac = req.jacobian.unwrap_or_default();
+    let opts = FixedPointOptions {
+        period: req.period,
+        settle_strides: settle,
+        tol: (tol * 10.0).max(1e-12),
+        jacobian: match jac {
+            JacobianDto::Central => JacobianMethod::Central,
+            JacobianDto::ThesisForward => JacobianMethod::ThesisForward,
+        },
+        ..FixedPointOptions::default()
+    };
+    let normalized = FixedPointRequest {
+        model: Some(model.resolved(&params)),
+        initial: Some(initial.resolved(&params, &touchdown)),
+        period: req.period,
+        tolerance: Some(tol),
+        settle_strides: Some(settle),
+        jacobian: Some(jac),
+    };
+    Ok(FixedPointPlan {
+        params,
+        touchdown,
+        tol,
+        opts,
+        normalized,
+    })
+}
+
+fn eig(m: &[crate::analysis::Multiplier]) -> Vec<EigenvalueDto> {
+    m.iter()
+        .map(|m| EigenvalueDto {
+            re: m.re,
+            im: m.im,
+            modulus: m.modulus,
+        })
+        .collect()
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+pub fn run_fixed_point(
+    plan: &FixedPointPlan,
+    ctx: &JobContext,
+) -> Result<FixedPointResult, JobFailure> {
+    let map = ReturnMap::new(plan.params, analysis_opts(plan.tol));
+    let z0 = plan.touchdown.resolve(&plan.params);
+    let fp = find_fixed_point(&map, &z0, &plan.opts, &CtxProgress(ctx))
+        .map_err(|e| analysis_failure(e, ctx))?;
+    let single = plan.params.single_mass();
+    let outcome = match fp.failure {
+        None => OutcomeDto {
+            status: "completed".into(),
+            reason: None,
+            detail: None,
+            time: 0.0,
+            stride: fp.iterations,
+        },
+        Some(f) => OutcomeDto {
+            status: "fell".into(),
+            reason: Some(f.reason.code().into()),
+            detail: Some(f.reason.describe().into()),
+            time: f.time,
+            stride: f.stride,
+        },
+    };
+    Ok(FixedPointResult {
+        converged: fp.converged,
+        period: fp.period,
+        fixed_point: TouchdownDto::from_section(map.full(&fp.z), single),
+        residual: finite(fp.residual),
+        iterations: fp.iterations,
+        jacobian: fp.jacobian.clone(),
+        eigenvalues: eig(&fp.multipliers),
+        max_modulus: finite(fp.max_modulus),
+        stable: fp.stability == Stability::Stable && fp.converged,
+        stability: match fp.stability {
+            Stability::Stable => "stable",
+            Stability::Unstable => "unstable",
+            Stability::Neutral => "neutral",
+        }
+        .into(),
+        outcome,
+        summary: fp.summary.map(SummaryDto::from),
+    })
+}
+
+/// A continuation request, validated and resolved.
+pub struct ContinuationPlan {
+    pub params: Params,
+    pub touchdown: Touchdown,
+    pub tol: f64,
+    pub opts: ContinuationOptions,
+    pub normalized: ContinuationRequest,
+}
+
+/// Checks a parameter name against the model (and its torque law).
+pub fn check_parameter(field: &str, name: &str, p: &Params) -> Result<(), ApiError> {
+    if !Params::FIELDS.contains(&name) {
+        return Err(ApiError::field(
+            field,
+            format!(
+                "unknown model field {name:?}; one of {}",
+                Params::FIELDS.join(", ")
+            ),
+        ));
+    }
+    if p.get(name).is_none() {
+        return Err(ApiError::field(
+            field,
+            format!("{name} does not belong to the model's hip-torque law"),
+        ));
+    }
+    Ok(())
+}
+
+pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, ApiError> {
+    let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
+    check_parameter("parameter", &req.parameter, &params)?;
+    let (a, b) = (req.range.start, req.range.stop);
+    if !a.is_finite() {
+        return Err(ApiError::field("range.start", "must be a finite number"));
+    }
+    if !b.is_finite() || a == b {
+        return Err(ApiError::field(
+            "range.stop",
+            "must be a finite number different from start",
+        ));
+    }
+    for (f, v) in [("range.start", a), ("range.stop", b)] {
+        params
+            .with(&req.parameter, v)
+            .map_err(|e| ApiError::field(f, e.message))?;
+    }
+    if !(req.step.is_finite() && req.step > 0.0) {
+        return Err(ApiError::field("step", "must be a positive number"));
+    }
+    let steps = ((b - a).abs() / req.step).ceil();
+    if steps > 5000.0 {
+        return Err(ApiError::field(
+            "step",
+            format!("gives {steps} steps; at most 5000"),
+        ));
+    }
+    let tol = req.tolerance.unwrap_or(1e-10);
+    check_range("tolerance", tol, limits::MIN_TOLERANCE, 1e-6)?;
+    let opts = ContinuationOptions {
+        parameter: req.parameter.clone(),
+        start: a,
+        stop: b,
+        step: req.step,
+        tol: (tol * 10.0).max(1e-12),
+        max_points: (4.0 * steps) as usize + 100,
+    };
+    let normalized = ContinuationRequest {
+        model: Some(model.resolved(&params)),
+        initial: Some(initial.resolved(&params, &touchdown)),
+        parameter: req.parameter.clone(),
+        range: req.range,
+        step: req.step,
+        tolerance: Some(tol),
+    };
+    Ok(ContinuationPlan {
+        params,
+        touchdown,
+        tol,
+        opts,
+        normalized,
+    })
+}
+
+pub fn run_continuation(
+    plan: &ContinuationPlan,
+    ctx: &JobContext,
+) -> Result<ContinuationResult, JobFailure> {
+    let single = plan.params.single_mass();
+    let r = continue_branches(
+        &plan.params,
+        analysis_opts(plan.tol),
+        &plan.touchdown,
+        &plan.opts,
+        &CtxProgress(ctx),
+    )
+    .map_err(|e| analysis_failure(e, ctx))?;
+    let td = |z: &[f64]| {
+        let mut f = [0.0; 4];
+        f[..z.len()].copy_from_slice(z);
+        TouchdownDto::from_section(f, single)
+    };
+    let bif = |b: &crate::analysis::continuation::Bifurcation| BifurcationDto {
+        value: b.value,
+        fixed_point: td(&b.z),
+        branch: b.branch,
+    };
+    Ok(ContinuationResult {
+        parameter: plan.opts.parameter.clone(),
+        branches: r
+            .branches
+            .iter()
+            .map(|b| BranchDto {
+                points: b
+                    .iter()
+                    .map(|p| BranchPointDto {
+                        value: p.value,
+                        fixed_point: td(&p.z),
+                        max_modulus: finite(p.max_modulus),
+                        stable: p.stable,
+                        eigenvalues: eig(&p.multipliers),
+                    })
+                    .collect(),
+            })
+            .collect(),
+        folds: r.folds.iter().map(bif).collect(),
+        period_doublings: r.period_doublings.iter().map(bif).collect(),
+        gaps: r
+            .gaps
+            .iter()
+            .map(|g| GapDto {
+                value: g.value,
+                reason: g.reason.clone(),
+            })
+            .collect(),
+    })
+}
+
 /// Validates a request of `kind` and returns it normalized (as stored).
 pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
     match kind {
@@ -173,6 +466,8 @@ pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
             let plan = plan_simulation(&req)?;
             to_value(&plan.normalized)
         }
+        JobKind::FixedPoint => to_value(&plan_fixed_point(&from_value(body)?)?.normalized),
+        JobKind::Continuation => to_value(&plan_continuation(&from_value(body)?)?.normalized),
         other => Err(ApiError::NotFound(format!(
             "job kind {} is not available yet",
             other.as_str()
@@ -213,6 +508,14 @@ impl Executor for CoreExecutor {
                 let req: SimulationRequest = from_value(request).map_err(bad)?;
                 let plan = plan_simulation(&req).map_err(bad)?;
                 serde_json::to_value(run_simulation(&plan, ctx)?)
+            }
+            JobKind::FixedPoint => {
+                let plan = plan_fixed_point(&from_value(request).map_err(bad)?).map_err(bad)?;
+                serde_json::to_value(run_fixed_point(&plan, ctx)?)
+            }
+            JobKind::Continuation => {
+                let plan = plan_continuation(&from_value(request).map_err(bad)?).map_err(bad)?;
+                serde_json::to_value(run_continuation(&plan, ctx)?)
             }
             other => {
                 return Err(JobFailure::Failed {

@@ -71,6 +71,8 @@ struct ApiDoc;
 fn api_router() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(routes::post_simulation))
+        .routes(routes!(routes::post_fixed_point))
+        .routes(routes!(routes::post_continuation))
         .routes(routes!(routes::get_job, routes::delete_job))
         .routes(routes!(routes::list_jobs))
         .routes(routes!(routes::list_presets))

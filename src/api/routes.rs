@@ -96,6 +96,69 @@ pub async fn post_simulation(
     submit(&state, JobKind::Simulation, body, &headers).await
 }
 
+/// Find a periodic gait and its stability.
+///
+/// Iterates the return map to settle, detects the period (≤ 16), refines by a
+/// damped least-squares Newton, and returns the multipliers. Same answers as
+/// `POST /v1/simulations` (202/201, `Prefer: wait`).
+#[utoipa::path(
+    post,
+    path = "/v1/fixed-points",
+    tag = "jobs",
+    request_body = FixedPointRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_fixed_point(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<FixedPointRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::FixedPoint, body, &headers).await
+}
+
+/// Follow branches of periodic gaits over a model parameter, through folds.
+///
+/// Pseudo-arclength continuation; folds and period doublings are marked; every
+/// scanned value without a gait is reported with its reason.
+#[utoipa::path(
+    post,
+    path = "/v1/continuations",
+    tag = "jobs",
+    request_body = ContinuationRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_continuation(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<ContinuationRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::Continuation, body, &headers).await
+}
+
 fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
     let Path(id) = p.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
     if uuid::Uuid::parse_str(&id).is_err() {

@@ -339,3 +339,142 @@ pub struct Health {
     /// `ok`, or what is wrong.
     pub status: String,
 }
+
+/// The Jacobian method for multipliers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum JacobianDto {
+    /// Central differences with steps from the tolerance (default).
+    #[default]
+    Central,
+    /// The thesis's forward difference with perturbation 0.01 (m/s, degrees, m, m/s).
+    ThesisForward,
+}
+
+/// `POST /v1/fixed-points`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FixedPointRequest {
+    /// The model; unset fields come from the preset.
+    pub model: Option<ModelDto>,
+    /// The starting guess (default: chapter 4.1).
+    pub initial: Option<InitialDto>,
+    /// Period to solve for, 1–16; unset: detected.
+    #[schema(minimum = 1, maximum = 16)]
+    pub period: Option<u32>,
+    /// Relative tolerance of the integrator, 1e-13–1e-6. Default 1e-10.
+    #[schema(minimum = 1e-13, maximum = 1e-6)]
+    pub tolerance: Option<f64>,
+    /// Strides iterated before Newton, 0–5000. Default 200.
+    #[schema(minimum = 0, maximum = 5000)]
+    pub settle_strides: Option<u32>,
+    /// How the Jacobian is taken. Default `central`.
+    pub jacobian: Option<JacobianDto>,
+}
+
+/// A multiplier (eigenvalue of the return map's Jacobian).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+pub struct EigenvalueDto {
+    pub re: f64,
+    pub im: f64,
+    pub modulus: f64,
+}
+
+/// The result of a fixed-point job.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct FixedPointResult {
+    /// Whether `|Pᵏ(z) − z|∞` fell below the tolerance.
+    pub converged: bool,
+    /// Strides per period.
+    pub period: u32,
+    /// The fixed point (or the last iterate when not converged).
+    pub fixed_point: TouchdownDto,
+    /// `|Pᵏ(z) − z|∞` (null when the gait fell).
+    pub residual: Option<f64>,
+    /// Settling strides plus Newton iterations.
+    pub iterations: u32,
+    /// Jacobian of `Pᵏ` in `[v (m/s), δ (rad), y_u (m), ẏ_u (m/s)]` (2×2 for the single-mass model).
+    pub jacobian: Vec<Vec<f64>>,
+    /// Multipliers, largest modulus first.
+    pub eigenvalues: Vec<EigenvalueDto>,
+    /// Largest modulus (null if not computed).
+    pub max_modulus: Option<f64>,
+    /// max modulus < 1 (false in the conservative limit, see `stability`).
+    pub stable: bool,
+    /// `stable`, `unstable`, or `neutral` (the conservative limit: τ = 0, c = 0, B = 0 or no load).
+    pub stability: String,
+    /// How the search ended: `completed`, or `fell` with the reason.
+    pub outcome: OutcomeDto,
+    /// Metrics over one period of the orbit.
+    pub summary: Option<SummaryDto>,
+}
+
+/// A parameter range.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpanDto {
+    pub start: f64,
+    pub stop: f64,
+}
+
+/// `POST /v1/continuations`.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ContinuationRequest {
+    /// The model; unset fields come from the preset.
+    pub model: Option<ModelDto>,
+    /// The guess for the first gait (default: chapter 4.1).
+    pub initial: Option<InitialDto>,
+    /// The model field continued: `suspension_stiffness`, `hip_torque.torque`, …
+    pub parameter: String,
+    /// From `start` to `stop`.
+    pub range: SpanDto,
+    /// Nominal step (parameter units); at most 5000 steps in the range.
+    pub step: f64,
+    /// Relative tolerance of the integrator, 1e-13–1e-6. Default 1e-10.
+    pub tolerance: Option<f64>,
+}
+
+/// A point on a branch.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct BranchPointDto {
+    /// Parameter value.
+    pub value: f64,
+    pub fixed_point: TouchdownDto,
+    pub max_modulus: Option<f64>,
+    pub stable: bool,
+    pub eigenvalues: Vec<EigenvalueDto>,
+}
+
+/// A branch of period-1 gaits.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct BranchDto {
+    pub points: Vec<BranchPointDto>,
+}
+
+/// A fold (a real multiplier through +1) or a period doubling (through −1).
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct BifurcationDto {
+    pub value: f64,
+    pub fixed_point: TouchdownDto,
+    /// Index into `branches`.
+    pub branch: usize,
+}
+
+/// A parameter value without a gait, and why (`fell:<reason>`, `no_convergence`,
+/// `invalid_parameter:<field>`).
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct GapDto {
+    pub value: f64,
+    pub reason: String,
+}
+
+/// The result of a continuation job.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct ContinuationResult {
+    pub parameter: String,
+    pub branches: Vec<BranchDto>,
+    pub folds: Vec<BifurcationDto>,
+    pub period_doublings: Vec<BifurcationDto>,
+    pub gaps: Vec<GapDto>,
+}

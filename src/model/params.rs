@@ -155,6 +155,98 @@ impl Params {
         Ok(())
     }
 
+    /// The numeric fields that can be swept or continued, by API name.
+    pub const FIELDS: [&'static str; 12] = [
+        "body_mass",
+        "load_mass",
+        "leg_stiffness",
+        "leg_damping",
+        "leg_length",
+        "touchdown_angle_deg",
+        "suspension_stiffness",
+        "suspension_damping",
+        "gravity",
+        "hip_torque.torque",
+        "hip_torque.gain",
+        "hip_torque.target_speed",
+    ];
+
+    /// A numeric field by API name (degrees for `touchdown_angle_deg`).
+    pub fn get(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "body_mass" => self.body_mass,
+            "load_mass" => self.load_mass,
+            "leg_stiffness" => self.leg_stiffness,
+            "leg_damping" => self.leg_damping,
+            "leg_length" => self.leg_length,
+            "touchdown_angle_deg" => self.touchdown_angle.to_degrees(),
+            "suspension_stiffness" => self.suspension_stiffness,
+            "suspension_damping" => self.suspension_damping,
+            "gravity" => self.gravity,
+            "hip_torque.torque" => match self.hip_torque {
+                HipTorque::Constant { torque } => torque,
+                _ => return None,
+            },
+            "hip_torque.gain" => match self.hip_torque {
+                HipTorque::VelocityFeedback { gain, .. } => gain,
+                _ => return None,
+            },
+            "hip_torque.target_speed" => match self.hip_torque {
+                HipTorque::VelocityFeedback { target_speed, .. } => target_speed,
+                _ => return None,
+            },
+            _ => return None,
+        })
+    }
+
+    /// Sets a numeric field by API name and validates the result. A torque field
+    /// of the other law is an error naming the field.
+    pub fn with(&self, name: &str, v: f64) -> Result<Params, ParamError> {
+        let mut p = *self;
+        let bad_law = |field: &'static str| {
+            ParamError::new(field, "does not belong to the model's hip-torque law")
+        };
+        match name {
+            "body_mass" => p.body_mass = v,
+            "load_mass" => p.load_mass = v,
+            "leg_stiffness" => p.leg_stiffness = v,
+            "leg_damping" => p.leg_damping = v,
+            "leg_length" => p.leg_length = v,
+            "touchdown_angle_deg" => p.touchdown_angle = v.to_radians(),
+            "suspension_stiffness" => p.suspension_stiffness = v,
+            "suspension_damping" => p.suspension_damping = v,
+            "gravity" => p.gravity = v,
+            "hip_torque.torque" => match &mut p.hip_torque {
+                HipTorque::Constant { torque } => *torque = v,
+                _ => return Err(bad_law("hip_torque.torque")),
+            },
+            "hip_torque.gain" => match &mut p.hip_torque {
+                HipTorque::VelocityFeedback { gain, .. } => *gain = v,
+                _ => return Err(bad_law("hip_torque.gain")),
+            },
+            "hip_torque.target_speed" => match &mut p.hip_torque {
+                HipTorque::VelocityFeedback { target_speed, .. } => *target_speed = v,
+                _ => return Err(bad_law("hip_torque.target_speed")),
+            },
+            _ => {
+                return Err(ParamError::new(
+                    "parameter",
+                    format!("unknown model field {name:?}"),
+                ))
+            }
+        }
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Whether this is the conservative limit (`τ = 0` constant, `c = 0`, and
+    /// `B = 0` or no load): energy is conserved and one multiplier is exactly 1.
+    pub fn conservative(&self) -> bool {
+        matches!(self.hip_torque, HipTorque::Constant { torque } if torque == 0.0)
+            && self.leg_damping == 0.0
+            && (self.single_mass() || self.suspension_damping == 0.0)
+    }
+
     /// Whether this is the lumped single-mass model (`M = 0`).
     pub fn single_mass(&self) -> bool {
         self.load_mass == 0.0

@@ -1,0 +1,426 @@
+//! Branches of periodic gaits over one model parameter (thesis §5.3, §6.2,
+//! Figures 5.3–5.7, 6.6–6.8).
+//!
+//! The thesis stepped the parameter and re-solved (natural continuation), which
+//! cannot pass a fold. Here: pseudo-arclength continuation (Keller) on
+//! `G(z, μ) = P(z; μ) − z = 0` in the scaled unknowns `u = (z, μ/Δμ)`: an Euler
+//! predictor along the tangent (the null vector of `[G_z  G_μ]`, from its SVD),
+//! a chord-Newton corrector on `[G; tᵀ(u − u_pred)] = 0`, and step-size control.
+//! Folds show as a sign change of the tangent's `μ` component (a real multiplier
+//! through +1); period doubling as a sign change of `det(P_z + I)` (a real
+//! multiplier through −1). Where a branch ends (no gait, no convergence) the
+//! parameter range is scanned on in natural steps for the next branch; every
+//! scanned value without a gait is reported with its reason. The work is
+//! bounded: it always terminates.
+
+use super::fixed_point::{find_fixed_point, multipliers, FixedPointOptions, Multiplier};
+use super::return_map::{MapError, ReturnMap};
+use super::{AnalysisError, Progress, Silent};
+use crate::model::{ParamError, Params, SimOptions, Touchdown};
+use nalgebra::DMatrix;
+
+/// Settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContinuationOptions {
+    /// The model field (API name, e.g. `suspension_stiffness`).
+    pub parameter: String,
+    pub start: f64,
+    pub stop: f64,
+    /// Nominal parameter step (the predictor moves about this far when the
+    /// branch is flat); also the scan step between branches.
+    pub step: f64,
+    /// Corrector tolerance on `|G|∞`.
+    pub tol: f64,
+    /// Most points in all.
+    pub max_points: usize,
+}
+
+/// A point on a branch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BranchPoint {
+    pub value: f64,
+    pub z: Vec<f64>,
+    pub multipliers: Vec<Multiplier>,
+    pub max_modulus: f64,
+    pub stable: bool,
+}
+
+/// A special point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bifurcation {
+    pub value: f64,
+    pub z: Vec<f64>,
+    /// Index of the branch.
+    pub branch: usize,
+}
+
+/// A scanned value without a gait, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gap {
+    pub value: f64,
+    /// `fell:<reason>`, `no_convergence` or `invalid_parameter`.
+    pub reason: String,
+}
+
+/// The answer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Continuation {
+    pub branches: Vec<Vec<BranchPoint>>,
+    pub folds: Vec<Bifurcation>,
+    pub period_doublings: Vec<Bifurcation>,
+    pub gaps: Vec<Gap>,
+}
+
+struct Ctx<'a> {
+    base: Params,
+    opts: SimOptions,
+    c: &'a ContinuationOptions,
+    scale: f64,
+}
+
+enum Fail {
+    Map(MapError),
+    Param(ParamError),
+}
+
+impl Ctx<'_> {
+    fn map_at(&self, mu: f64) -> Result<ReturnMap, Fail> {
+        let p = self.base.with(&self.c.parameter, mu).map_err(Fail::Param)?;
+        Ok(ReturnMap::new(p, self.opts))
+    }
+    /// `G(u)` with `u = (z, μ/scale)`.
+    fn g(&self, u: &[f64]) -> Result<Vec<f64>, Fail> {
+        let n = u.len() - 1;
+        let map = self.map_at(u[n] * self.scale)?;
+        if !map.admissible(&u[..n]) {
+            return Err(Fail::Param(ParamError::new(
+                "initial",
+                "left the admissible section",
+            )));
+        }
+        let pz = map.apply(&u[..n]).map_err(Fail::Map)?;
+        Ok(pz.iter().zip(&u[..n]).map(|(a, b)| a - b).collect())
+    }
+    /// `[G_z  G_μ]` by forward differences, with `G(u)` given.
+    fn jac(&self, u: &[f64], g0: &[f64]) -> Result<DMatrix<f64>, Fail> {
+        let n = g0.len();
+        let mut j = DMatrix::zeros(n, n + 1);
+        let h0 = self.opts.integrator.rtol.sqrt();
+        for c in 0..=n {
+            let h = h0 * u[c].abs().max(1.0);
+            let mut up = u.to_vec();
+            up[c] += h;
+            let gp = self.g(&up)?;
+            for r in 0..n {
+                j[(r, c)] = (gp[r] - g0[r]) / h;
+            }
+        }
+        Ok(j)
+    }
+}
+
+/// Unit null vector of an `n × (n+1)` matrix.
+fn null_vector(j: &DMatrix<f64>) -> Option<Vec<f64>> {
+    let n = j.nrows();
+    let mut sq = DMatrix::zeros(n + 1, n + 1);
+    sq.view_mut((0, 0), (n, n + 1)).copy_from(j);
+    let svd = nalgebra::linalg::SVD::try_new(sq, false, true, 1e-15, 10_000)?;
+    let vt = svd.v_t?;
+    let (imin, _) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let v: Vec<f64> = (0..=n).map(|c| vt[(imin, c)]).collect();
+    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    (norm > 0.0 && norm.is_finite()).then(|| v.iter().map(|x| x / norm).collect())
+}
+
+fn solve(a: &DMatrix<f64>, b: &[f64]) -> Option<Vec<f64>> {
+    let lu = a.clone().lu();
+    let x = lu.solve(&nalgebra::DVector::from_column_slice(b))?;
+    x.iter()
+        .all(|v| v.is_finite())
+        .then(|| x.iter().copied().collect())
+}
+
+fn reason(f: &Fail) -> String {
+    match f {
+        Fail::Map(MapError::Fell(f)) => format!("fell:{}", f.reason.code()),
+        Fail::Param(e) => format!("invalid_parameter:{}", e.field),
+    }
+}
+
+fn point(ctx: &Ctx, u: &[f64], j: &DMatrix<f64>) -> BranchPoint {
+    let n = u.len() - 1;
+    let mut pz = j.view((0, 0), (n, n)).into_owned();
+    for i in 0..n {
+        pz[(i, i)] += 1.0;
+    }
+    let m = multipliers(&pz);
+    let max_modulus = m.first().map_or(f64::NAN, |x| x.modulus);
+    BranchPoint {
+        value: u[n] * ctx.scale,
+        z: u[..n].to_vec(),
+        stable: max_modulus < 1.0,
+        max_modulus,
+        multipliers: m,
+    }
+}
+
+fn det_plus_identity(j: &DMatrix<f64>) -> f64 {
+    let n = j.nrows();
+    let mut a = j.view((0, 0), (n, n)).into_owned();
+    for i in 0..n {
+        a[(i, i)] += 2.0; // (P_z − I) + 2I = P_z + I
+    }
+    a.determinant()
+}
+
+/// Follows the gaits of `base` over `c.parameter` from `c.start` to `c.stop`.
+/// Each new branch is sought from the last gait found and, failing that, from
+/// the touchdown `initial` (resolved for the parameter value at hand).
+pub fn continue_branches(
+    base: &Params,
+    opts: SimOptions,
+    initial: &Touchdown,
+    c: &ContinuationOptions,
+    progress: &dyn Progress,
+) -> Result<Continuation, AnalysisError> {
+    let span = c.stop - c.start;
+    let dir = if span >= 0.0 { 1.0 } else { -1.0 };
+    let scale = span.abs().max(c.step.abs()).max(1e-12);
+    let ctx = Ctx {
+        base: *base,
+        opts,
+        c,
+        scale,
+    };
+    let step = c.step.abs().max(scale * 1e-6) * dir;
+    let ds_nom = step.abs() / scale;
+    let (ds_min, ds_max) = (ds_nom / 64.0, ds_nom * 4.0);
+    let lo = c.start.min(c.stop);
+    let hi = c.start.max(c.stop);
+    let inside = |mu: f64| mu >= lo - 1e-9 * scale && mu <= hi + 1e-9 * scale;
+    let fp_opts = FixedPointOptions {
+        tol: c.tol,
+        ..FixedPointOptions::default()
+    };
+
+    let mut out = Continuation::default();
+    let mut total = 0usize;
+    let mut guess: Option<Vec<f64>> = None;
+    let mut mu_scan = c.start;
+    // furthest parameter reached in the direction of `stop`
+    let mut furthest = c.start;
+
+    'scan: while inside(mu_scan) && total < c.max_points {
+        if !progress.report(((furthest - c.start) / span).clamp(0.0, 1.0)) {
+            return Err(AnalysisError::Stopped);
+        }
+        // ---- find a gait at mu_scan to start a branch
+        let start_map = match ctx.map_at(mu_scan) {
+            Ok(m) => m,
+            Err(f) => {
+                out.gaps.push(Gap {
+                    value: mu_scan,
+                    reason: reason(&f),
+                });
+                total += 1;
+                mu_scan += step;
+                continue;
+            }
+        };
+        let z_init = initial.resolve(&start_map.params);
+        let one = FixedPointOptions {
+            period: Some(1),
+            ..fp_opts
+        };
+        let mut fp = find_fixed_point(
+            &start_map,
+            guess.as_deref().unwrap_or(&z_init),
+            &one,
+            &Silent,
+        )?;
+        if !fp.converged && guess.is_some() {
+            fp = find_fixed_point(&start_map, &z_init, &one, &Silent)?;
+        }
+        if !fp.converged {
+            let why = fp.failure.map_or("no_convergence".to_string(), |f| {
+                format!("fell:{}", f.reason.code())
+            });
+            out.gaps.push(Gap {
+                value: mu_scan,
+                reason: why,
+            });
+            total += 1;
+            furthest = if dir > 0.0 {
+                furthest.max(mu_scan)
+            } else {
+                furthest.min(mu_scan)
+            };
+            mu_scan += step;
+            continue;
+        }
+        guess = Some(fp.z.clone());
+        let n = fp.z.len();
+        let mut u: Vec<f64> = fp.z.clone();
+        u.push(mu_scan / scale);
+        let g0 = match ctx.g(&u) {
+            Ok(g) => g,
+            Err(f) => {
+                out.gaps.push(Gap {
+                    value: mu_scan,
+                    reason: reason(&f),
+                });
+                mu_scan += step;
+                continue;
+            }
+        };
+        let Ok(j) = ctx.jac(&u, &g0) else {
+            out.gaps.push(Gap {
+                value: mu_scan,
+                reason: "no_convergence".into(),
+            });
+            mu_scan += step;
+            continue;
+        };
+        let Some(mut t) = null_vector(&j) else {
+            mu_scan += step;
+            continue;
+        };
+        if t[n] * dir < 0.0 {
+            t.iter_mut().for_each(|x| *x = -*x);
+        }
+        furthest = if dir > 0.0 {
+            furthest.max(mu_scan)
+        } else {
+            furthest.min(mu_scan)
+        };
+        let branch_idx = out.branches.len();
+        let mut branch = vec![point(&ctx, &u, &j)];
+        let mut det_pd = det_plus_identity(&j);
+        let mut ds = ds_nom;
+        total += 1;
+
+        // ---- follow the branch
+        loop {
+            if total >= c.max_points {
+                break 'scan;
+            }
+            if !progress.report(((furthest - c.start) / span).clamp(0.0, 1.0)) {
+                return Err(AnalysisError::Stopped);
+            }
+            let up: Vec<f64> = u.iter().zip(&t).map(|(a, b)| a + ds * b).collect();
+            // chord Newton with the Jacobian at the predictor
+            let mut x = up.clone();
+            let mut ok = None;
+            let mut fail = None;
+            match ctx.g(&x).and_then(|g| ctx.jac(&x, &g).map(|jj| (g, jj))) {
+                Err(f) => fail = Some(f),
+                Ok((mut g, jj)) => {
+                    let mut a = DMatrix::zeros(n + 1, n + 1);
+                    a.view_mut((0, 0), (n, n + 1)).copy_from(&jj);
+                    for c2 in 0..=n {
+                        a[(n, c2)] = t[c2];
+                    }
+                    for _ in 0..10 {
+                        let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+                        let arc: f64 = t
+                            .iter()
+                            .zip(x.iter().zip(&up))
+                            .map(|(ti, (xi, pi))| ti * (xi - pi))
+                            .sum();
+                        rhs.push(-arc);
+                        let Some(dx) = solve(&a, &rhs) else { break };
+                        x.iter_mut().zip(&dx).for_each(|(xi, d)| *xi += d);
+                        match ctx.g(&x) {
+                            Ok(gn) => g = gn,
+                            Err(f) => {
+                                fail = Some(f);
+                                break;
+                            }
+                        }
+                        let gn = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        let dn = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        if gn < c.tol || (gn < 100.0 * c.tol && dn < 1e-12) {
+                            ok = Some(g.clone());
+                            break;
+                        }
+                    }
+                }
+            }
+            let Some(gx) = ok else {
+                ds *= 0.5;
+                if ds < ds_min {
+                    // the branch ends here
+                    let why = fail.as_ref().map_or("no_convergence".to_string(), reason);
+                    let mu_end = (u[n] + ds_nom * t[n]) * scale;
+                    out.gaps.push(Gap {
+                        value: mu_end,
+                        reason: why,
+                    });
+                    break;
+                }
+                continue;
+            };
+            let Ok(jn) = ctx.jac(&x, &gx) else {
+                ds *= 0.5;
+                if ds < ds_min {
+                    break;
+                }
+                continue;
+            };
+            let Some(mut tn) = null_vector(&jn) else {
+                break;
+            };
+            if tn.iter().zip(&t).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+                tn.iter_mut().for_each(|v| *v = -*v);
+            }
+            let mu = x[n] * scale;
+            if !inside(mu) {
+                if (mu - c.stop) * dir > 0.0 {
+                    // past the end of the range: done
+                    out.branches.push(branch);
+                    return Ok(out);
+                }
+                // turned back past the start (after a fold): scan on beyond it
+                break;
+            }
+            let pt = point(&ctx, &x, &jn);
+            if tn[n] * t[n] < 0.0 {
+                out.folds.push(Bifurcation {
+                    value: mu,
+                    z: pt.z.clone(),
+                    branch: branch_idx,
+                });
+            }
+            let dpd = det_plus_identity(&jn);
+            if dpd * det_pd < 0.0 {
+                out.period_doublings.push(Bifurcation {
+                    value: mu,
+                    z: pt.z.clone(),
+                    branch: branch_idx,
+                });
+            }
+            det_pd = dpd;
+            furthest = if dir > 0.0 {
+                furthest.max(mu)
+            } else {
+                furthest.min(mu)
+            };
+            branch.push(pt);
+            total += 1;
+            u = x;
+            t = tn;
+            ds = (ds * 1.5).min(ds_max);
+        }
+        if let Some(last) = branch.last() {
+            guess = Some(last.z.clone());
+        }
+        out.branches.push(branch);
+        // scan on beyond the furthest point reached
+        mu_scan = furthest + step;
+    }
+    Ok(out)
+}

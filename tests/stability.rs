@@ -1,0 +1,245 @@
+//! Periodic gaits and their stability against the thesis (chapters 5 and 6).
+
+use biandan::analysis::continuation::{continue_branches, ContinuationOptions};
+use biandan::analysis::fixed_point::jacobian;
+use biandan::analysis::*;
+use biandan::model::*;
+
+/// See tests/model_reference.rs: Table 6.2 came from a loose MATLAB tolerance.
+const TABLE_6_2_REL: f64 = 0.002;
+const TABLE_6_2_YU: f64 = 0.015;
+const TABLE_6_2_VYU: f64 = 0.005;
+
+#[test]
+fn table_6_2_fixed_points_are_found_and_stable() {
+    let table = [
+        (1.77, [3.069, 16.72, 0.62999, 0.05794]),
+        (45.0, [3.067, 16.15, 0.634955, 0.027113]),
+        (100.0, [3.063, 15.51, 0.652277, -0.04108]),
+        (300.0, [3.048, 14.38, 0.62901, -0.31401]),
+    ];
+    for (b, want) in table {
+        let p = Params {
+            suspension_damping: b,
+            ..Preset::KramPoles.params()
+        };
+        let map = ReturnMap::new(p, SimOptions::with_rtol(1e-11));
+        let fp = find_fixed_point(
+            &map,
+            &Touchdown::chapter4().resolve(&p),
+            &FixedPointOptions::default(),
+            &Silent,
+        )
+        .unwrap();
+        assert!(fp.converged && fp.period == 1, "B={b}: {fp:?}");
+        let z = &fp.z;
+        assert!(
+            (z[0] / want[0] - 1.0).abs() < TABLE_6_2_REL,
+            "B={b} v {}",
+            z[0]
+        );
+        assert!(
+            (z[1].to_degrees() / want[1] - 1.0).abs() < TABLE_6_2_REL,
+            "B={b} δ {}",
+            z[1].to_degrees()
+        );
+        assert!((z[2] - want[2]).abs() < TABLE_6_2_YU, "B={b} y_u {}", z[2]);
+        assert!((z[3] - want[3]).abs() < TABLE_6_2_VYU, "B={b} ẏ_u {}", z[3]);
+        assert_eq!(
+            fp.stability,
+            Stability::Stable,
+            "B={b}: max|λ| {}",
+            fp.max_modulus
+        );
+        assert_eq!(fp.multipliers.len(), 4);
+    }
+}
+
+/// The nontrivial multiplier of the conservative SLIP against an independent
+/// finite difference of the 1-D map δ → δ' (at fixed energy the speed at
+/// touchdown is fixed, so `P(v, δ) = (v, f(v, δ))` and the multipliers are 1 and
+/// ∂f/∂δ).
+const CONSERVATIVE_MULTIPLIER_TOL: f64 = 1e-4;
+
+#[test]
+fn the_conservative_limit_converges_despite_the_unit_multiplier() {
+    let p = Params {
+        body_mass: 80.0,
+        load_mass: 0.0,
+        leg_stiffness: 20000.0,
+        leg_damping: 0.0,
+        touchdown_angle: 68f64.to_radians(),
+        hip_torque: HipTorque::Constant { torque: 0.0 },
+        ..Preset::KramPoles.params()
+    };
+    assert!(p.conservative());
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-12));
+    let td = Touchdown {
+        speed: 5.0,
+        angle: 5f64.to_radians(),
+        load_height: None,
+        load_velocity: None,
+    };
+    let fp = find_fixed_point(
+        &map,
+        &td.resolve(&p),
+        &FixedPointOptions {
+            tol: 1e-10,
+            ..Default::default()
+        },
+        &Silent,
+    )
+    .unwrap();
+    assert!(fp.converged, "{fp:?}");
+    assert_eq!(fp.stability, Stability::Neutral);
+    let unit = fp
+        .multipliers
+        .iter()
+        .map(|m| (m.re - 1.0).abs() + m.im.abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(unit < 1e-6, "a multiplier at 1: {:?}", fp.multipliers);
+    let other = fp
+        .multipliers
+        .iter()
+        .max_by(|a, b| (a.re - 1.0).abs().total_cmp(&(b.re - 1.0).abs()))
+        .unwrap();
+
+    // independent: δ → δ' at the fixed point's speed, central difference
+    let (v, d) = (fp.z[0], fp.z[1]);
+    let h = 1e-4;
+    let f = |dd: f64| map.apply(&[v, dd]).unwrap()[1];
+    let slope = (f(d + h) - f(d - h)) / (2.0 * h);
+    assert!(
+        (other.re - slope).abs() < CONSERVATIVE_MULTIPLIER_TOL,
+        "multiplier {} vs dδ'/dδ {slope}",
+        other.re
+    );
+}
+
+#[test]
+fn central_and_thesis_forward_jacobians_agree_to_the_forward_differences_accuracy() {
+    let p = Preset::KramPoles.params();
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-11));
+    let fp = find_fixed_point(
+        &map,
+        &Touchdown::chapter4().resolve(&p),
+        &FixedPointOptions::default(),
+        &Silent,
+    )
+    .unwrap();
+    let a = jacobian(&map, &fp.z, 1, JacobianMethod::Central).unwrap();
+    let b = jacobian(&map, &fp.z, 1, JacobianMethod::ThesisForward).unwrap();
+    let ma = fixed_point::multipliers(&a)[0].modulus;
+    let mb = fixed_point::multipliers(&b)[0].modulus;
+    // forward differences with step 0.01 are first order: agreement to ~1e-2
+    assert!((ma - mb).abs() < 2e-2, "{ma} vs {mb}");
+}
+
+fn single_mass_torque_continuation() -> continuation::Continuation {
+    let p = Params {
+        body_mass: 85.0,
+        load_mass: 0.0,
+        hip_torque: HipTorque::Constant { torque: 300.0 },
+        ..Preset::Ch4Energetics.params()
+    };
+    let c = ContinuationOptions {
+        parameter: "hip_torque.torque".into(),
+        start: 300.0,
+        stop: 150.0,
+        step: 2.0,
+        tol: 1e-9,
+        max_points: 2000,
+    };
+    continue_branches(
+        &p,
+        SimOptions::with_rtol(1e-10),
+        &Touchdown::chapter4(),
+        &c,
+        &Silent,
+    )
+    .unwrap()
+}
+
+#[test]
+fn chapter_5_4_1_the_lumped_runner_loses_its_period_one_gait_near_192_n_m() {
+    let r = single_mass_torque_continuation();
+    assert_eq!(r.branches.len(), 1);
+    let b = &r.branches[0];
+    // stable from 300 N·m down to about 200 N·m …
+    for pt in b.iter().filter(|p| p.value >= 205.0) {
+        assert!(pt.stable, "τ = {}: max|λ| {}", pt.value, pt.max_modulus);
+    }
+    // … where a multiplier leaves through −1 (a period doubling) …
+    assert!(
+        r.period_doublings
+            .iter()
+            .any(|pd| (190.0..=205.0).contains(&pd.value)),
+        "{:?}",
+        r.period_doublings
+    );
+    // … so the period-1 gait is unstable below 195 N·m (but for a sliver where the
+    // multiplier comes back through −1 just before the branch ends at a grazing
+    // of the touchdown height, near 183 N·m), and the branch ends before 180 N·m
+    assert!(b
+        .iter()
+        .filter(|p| p.value < 195.0 && p.value > 185.0)
+        .all(|p| !p.stable));
+    let lowest = b.iter().map(|p| p.value).fold(f64::INFINITY, f64::min);
+    assert!(lowest > 180.0 && lowest < 192.0, "branch ends at {lowest}");
+    assert!(r.gaps.iter().all(|g| g.value < 192.0));
+    // of the torques the thesis compared, 250 N·m is the most stable
+    let at = |tau: f64| {
+        b.iter()
+            .min_by(|a, c| (a.value - tau).abs().total_cmp(&(c.value - tau).abs()))
+            .unwrap()
+            .max_modulus
+    };
+    assert!(
+        at(250.0) < at(300.0) && at(250.0) < at(200.0),
+        "{} {} {}",
+        at(200.0),
+        at(250.0),
+        at(300.0)
+    );
+}
+
+#[test]
+fn resonance_every_stiffness_has_a_gait_or_a_stated_reason() {
+    let p = Preset::KramPoles.params();
+    let c = ContinuationOptions {
+        parameter: "suspension_stiffness".into(),
+        start: 2000.0,
+        stop: 8000.0,
+        step: 50.0,
+        tol: 1e-9,
+        max_points: 1000,
+    };
+    let r = continue_branches(
+        &p,
+        SimOptions::with_rtol(1e-10),
+        &Touchdown::chapter4(),
+        &c,
+        &Silent,
+    )
+    .unwrap();
+    assert!(!r.branches.is_empty());
+    // every 50 N/m step of the range is covered by a branch point or a gap
+    let mut covered: Vec<f64> = r
+        .branches
+        .iter()
+        .flatten()
+        .map(|p| p.value)
+        .chain(r.gaps.iter().map(|g| g.value))
+        .collect();
+    covered.sort_by(f64::total_cmp);
+    for w in covered.windows(2) {
+        assert!(
+            w[1] - w[0] <= 4.0 * 50.0 + 1e-6,
+            "hole between {} and {}",
+            w[0],
+            w[1]
+        );
+    }
+    assert!(covered.first().unwrap() - 2000.0 < 1.0 && 8000.0 - covered.last().unwrap() < 250.0);
+    assert!(r.gaps.iter().all(|g| !g.reason.is_empty()));
+}
