@@ -12,3 +12,5 @@ pub mod api;
 pub mod integrate;
 pub mod jobs;
 pub mod model;
+pub mod plot;
+pub mod pole;

@@ -688,3 +688,113 @@ async fn continuation_jobs_return_branches_folds_and_gaps() {
         assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
     }
 }
+
+#[tokio::test]
+async fn pole_designs_give_the_region_the_verdict_and_a_plot() {
+    let app = app().await;
+    let body = r#"{"load_mass": 15, "carrier_height": 1.6, "species": "kao_zhu",
+                   "pole": {"outer_diameter_mm": 32, "length": 3.2}}"#;
+    let out = call(&app, waiting("/v1/pole-designs", body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let r = &out.json()["result"];
+    assert_eq!(r["k_max_source"], "model");
+    assert!((r["k_max"].as_f64().unwrap() / 1775.0 - 1.0).abs() < 0.02);
+    assert!((r["k_min"].as_f64().unwrap() - 183.9375).abs() < 1e-6);
+    assert_eq!(r["feasible"], true);
+    let fd = r["feasible_diameter_mm"].as_array().unwrap();
+    assert_eq!(fd[0], 30.0);
+    assert!((fd[1].as_f64().unwrap() - 39.0).abs() < 0.01);
+    let rows = r["region"].as_array().unwrap();
+    assert_eq!(rows.len(), 33, "30–46 mm every 0.5 mm");
+    assert_eq!(rows[0]["limited_by"]["length_max"], "safety_factor");
+    let pole = &r["pole"];
+    assert_eq!(pole["verdict"], "good");
+    let peak = pole["peak_load_force"].as_f64().unwrap();
+    let rigid = pole["rigid_peak_load_force"].as_f64().unwrap();
+    assert!(
+        peak > 147.0 && peak < 225.0 && rigid > 1.5 * peak,
+        "{peak} vs {rigid}"
+    );
+    let svg = r["region_svg"].as_str().unwrap();
+    assert!(
+        svg.starts_with("<svg")
+            && svg.contains("outer diameter D (mm)")
+            && svg.contains("pole length L (m)")
+    );
+    assert!(
+        !svg.contains("http://") || svg.matches("http://").count() == 1,
+        "only the SVG namespace"
+    );
+    assert!(r["advice"].as_array().unwrap().len() >= 2);
+
+    // given k_max, two poles, measured sag
+    let body = r#"{"k_max": 1500, "poles": 2, "pole": {"outer_diameter_mm": 30, "length": 4, "measured_sag": 0.6}}"#;
+    let r = call(&app, waiting("/v1/pole-designs", body)).await.json()["result"].clone();
+    assert_eq!(r["k_max_source"], "given");
+    assert!((r["pole"]["static_sag"].as_f64().unwrap() - 0.6).abs() < 1e-9);
+}
+
+#[tokio::test]
+async fn non_physical_poles_answer_422_naming_the_field() {
+    let app = app().await;
+    for (body, field) in [
+        (
+            r#"{"pole": {"outer_diameter_mm": 30, "wall_thickness_mm": 16, "length": 3}}"#,
+            "pole.wall_thickness_mm",
+        ),
+        (
+            r#"{"pole": {"outer_diameter_mm": -30, "length": 3}}"#,
+            "pole.outer_diameter_mm",
+        ),
+        (
+            r#"{"pole": {"outer_diameter_mm": 30, "length": 0}}"#,
+            "pole.length",
+        ),
+        (
+            r#"{"material": {"elastic_modulus": 0}}"#,
+            "material.elastic_modulus",
+        ),
+        (
+            r#"{"material": {"elastic_modulus_range": [3e10, 1e10]}}"#,
+            "material.elastic_modulus_range",
+        ),
+        (r#"{"load_mass": 0}"#, "load_mass"),
+        (r#"{"carrier_height": 9}"#, "carrier_height"),
+        (r#"{"species": "oak"}"#, "species"),
+        (r#"{"species": "custom"}"#, "material.elastic_modulus"),
+        (r#"{"poles": 3}"#, "poles"),
+        (r#"{"k_max": -5}"#, "k_max"),
+        (r#"{"diameter_range_mm": [40, 30]}"#, "diameter_range_mm"),
+    ] {
+        let out = call(&app, post_json("/v1/pole-designs", body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        let fields: Vec<String> = out.json()["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["field"].as_str().unwrap().to_string())
+            .collect();
+        assert!(fields.contains(&field.to_string()), "{body}: {fields:?}");
+    }
+}
+
+#[tokio::test]
+async fn species_lists_both_bamboos_in_both_scripts() {
+    let app = app().await;
+    let s = call(&app, get("/v1/species")).await.json();
+    let ids: Vec<&str> = s
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, ["kao_zhu", "mao_zhu", "pvc"]);
+    assert_eq!(s[1]["name_zh"], "毛竹");
+    assert_eq!(s[0]["elastic_modulus_range"][0], 20.6e9);
+    assert_eq!(s[2]["elastic_modulus_range"][0], 2.9e9);
+}

@@ -468,6 +468,9 @@ pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
         }
         JobKind::FixedPoint => to_value(&plan_fixed_point(&from_value(body)?)?.normalized),
         JobKind::Continuation => to_value(&plan_continuation(&from_value(body)?)?.normalized),
+        JobKind::PoleDesign => {
+            to_value(&super::pole_exec::plan_pole_design(&from_value(body)?)?.normalized)
+        }
         other => Err(ApiError::NotFound(format!(
             "job kind {} is not available yet",
             other.as_str()
@@ -516,6 +519,11 @@ impl Executor for CoreExecutor {
             JobKind::Continuation => {
                 let plan = plan_continuation(&from_value(request).map_err(bad)?).map_err(bad)?;
                 serde_json::to_value(run_continuation(&plan, ctx)?)
+            }
+            JobKind::PoleDesign => {
+                let plan = super::pole_exec::plan_pole_design(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                serde_json::to_value(super::pole_exec::run_pole_design(&plan, ctx)?)
             }
             other => {
                 return Err(JobFailure::Failed {

@@ -4,6 +4,7 @@
 pub mod error;
 pub mod exec;
 pub mod model_dto;
+pub mod pole_exec;
 pub mod routes;
 pub mod types;
 
@@ -73,6 +74,8 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(routes::post_simulation))
         .routes(routes!(routes::post_fixed_point))
         .routes(routes!(routes::post_continuation))
+        .routes(routes!(routes::post_pole_design))
+        .routes(routes!(routes::list_species))
         .routes(routes!(routes::get_job, routes::delete_job))
         .routes(routes!(routes::list_jobs))
         .routes(routes!(routes::list_presets))

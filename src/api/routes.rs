@@ -159,6 +159,45 @@ pub async fn post_continuation(
     submit(&state, JobKind::Continuation, body, &headers).await
 }
 
+/// Recommend bamboo poles for a load and a carrier, and judge the pole in hand.
+///
+/// The region of diameters and lengths whose stiffness keeps the model's peak
+/// shoulder force under the cap (K ≤ K_max) while the sag stays under half the
+/// carrier's height (K ≥ K_min), the pole light and strong enough (thesis
+/// chapter 7). K_max comes from the model (cached) unless given.
+#[utoipa::path(
+    post,
+    path = "/v1/pole-designs",
+    tag = "jobs",
+    request_body = PoleDesignRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_pole_design(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<PoleDesignRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::PoleDesign, body, &headers).await
+}
+
+/// Pole materials: Kao Zhu and Mao Zhu bamboo, PVC.
+#[utoipa::path(get, path = "/v1/species", tag = "reference", responses((status = 200, body = Vec<SpeciesDto>)))]
+pub async fn list_species() -> Json<Vec<SpeciesDto>> {
+    Json(super::pole_exec::catalogue())
+}
+
 fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
     let Path(id) = p.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
     if uuid::Uuid::parse_str(&id).is_err() {

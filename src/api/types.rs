@@ -478,3 +478,177 @@ pub struct ContinuationResult {
     pub period_doublings: Vec<BifurcationDto>,
     pub gaps: Vec<GapDto>,
 }
+
+/// Material properties (override the species', or define a custom one).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDto {
+    /// Young's modulus E (Pa), > 0.
+    pub elastic_modulus: Option<f64>,
+    /// E as a range `[lo, hi]` (Pa); the region then works across it.
+    pub elastic_modulus_range: Option<[f64; 2]>,
+    /// Ultimate tensile strength σ_uts (Pa), > 0.
+    pub ultimate_strength: Option<f64>,
+    /// Density ρ (kg/m³), > 0.
+    pub density: Option<f64>,
+}
+
+/// The wall thickness: fixed, or linear in the outer diameter (mm).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WallDto {
+    /// A fixed wall (mm).
+    pub thickness_mm: Option<f64>,
+    /// `t = slope · D + intercept_mm`.
+    pub slope: Option<f64>,
+    pub intercept_mm: Option<f64>,
+}
+
+/// Design limits.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintsDto {
+    /// Peak shoulder force cap as a multiple of M g, > 1. Default 1.5.
+    pub max_force_ratio: Option<f64>,
+    /// Heaviest pole (kg), > 0. Default 2.
+    pub max_pole_mass: Option<f64>,
+    /// Smallest factor of safety against fracture, > 0. Default 2.
+    pub min_safety_factor: Option<f64>,
+}
+
+/// The pole the carrier has.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoleInHandDto {
+    /// Outer diameter at the shoulder (mm), > 0.
+    pub outer_diameter_mm: Option<f64>,
+    /// Wall (mm), 0 < t ≤ D/2. Default: the species relation.
+    pub wall_thickness_mm: Option<f64>,
+    /// Length (m), > 0.
+    pub length: Option<f64>,
+    /// Where the loads hang, from the shoulder (m). Default: the ends (L/2).
+    pub tie_distance: Option<f64>,
+    /// The sag measured with the load hung on it (m): K = M g / sag, no E needed.
+    pub measured_sag: Option<f64>,
+}
+
+/// `POST /v1/pole-designs`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoleDesignRequest {
+    /// Load M (kg), both ends together, 0 < M ≤ 200. Default 15.
+    pub load_mass: Option<f64>,
+    /// The carrier's height H (m), 0.5–2.5. Default 1.6. The sag may be at most H/2.
+    pub carrier_height: Option<f64>,
+    /// The carrier's body mass (kg), 20–200. Default 78.8.
+    pub body_mass: Option<f64>,
+    /// `kao_zhu` (default), `mao_zhu`, `pvc` or `custom` (then `material` and `wall` are required).
+    pub species: Option<String>,
+    /// Material overrides.
+    pub material: Option<MaterialDto>,
+    /// Diameters to consider (mm). Default: the species' range.
+    pub diameter_range_mm: Option<[f64; 2]>,
+    /// Wall rule override.
+    pub wall: Option<WallDto>,
+    /// Limits.
+    pub constraints: Option<ConstraintsDto>,
+    /// Stiffness cap (N/m); unset: from the model (the kram runner with these masses).
+    pub k_max: Option<f64>,
+    /// Running speed for the model (m/s), 1–6. Default 3. Walking is slower than the
+    /// model's running gait and gives a lower K_max (thesis §7.7.2).
+    pub target_speed: Option<f64>,
+    /// 1 (default) or 2 poles side by side.
+    pub poles: Option<u32>,
+    /// The pole in hand, for a verdict.
+    pub pole: Option<PoleInHandDto>,
+}
+
+/// Which constraint sets each end of a region row.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct LimitedByDto {
+    /// `k_max`.
+    pub length_min: String,
+    /// `k_min`, `pole_mass` or `safety_factor`.
+    pub length_max: String,
+}
+
+/// One diameter of the recommended region.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct RegionRowDto {
+    pub outer_diameter_mm: f64,
+    pub wall_thickness_mm: f64,
+    /// Shortest length (m).
+    pub length_min: f64,
+    /// Longest length (m).
+    pub length_max: f64,
+    pub limited_by: LimitedByDto,
+    pub feasible: bool,
+    /// Angular deflection at the K_min length (degrees).
+    pub angular_deflection_at_k_min_deg: f64,
+}
+
+/// The verdict on the pole in hand.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct PoleVerdictDto {
+    /// Stiffness with the loads where they hang (N/m).
+    pub k_eff: f64,
+    /// Static sag of the ends (m).
+    pub static_sag: f64,
+    pub angular_deflection_deg: f64,
+    /// Bending stress at the shoulder (Pa).
+    pub bending_stress: f64,
+    pub safety_factor: f64,
+    /// Pole mass (kg), all poles.
+    pub mass: f64,
+    /// Where to tie the loads for a sag of about half the height (m from the shoulder); null if no place on the pole does.
+    pub tie_distance: Option<f64>,
+    /// The model's steady peak force of the load on the shoulder (N); null without a gait.
+    pub peak_load_force: Option<f64>,
+    /// The same with a rigid load (K = 500000 N/m, B = 5450 N·s/m), for comparison (N).
+    pub rigid_peak_load_force: Option<f64>,
+    /// `good`, `too_stiff`, `too_soft`, `may_break` or `too_heavy`.
+    pub verdict: String,
+}
+
+/// A material's identity.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct SpeciesDto {
+    pub id: String,
+    pub name_en: String,
+    pub name_zh: String,
+    /// E range (Pa).
+    pub elastic_modulus_range: [f64; 2],
+    /// σ_uts (Pa).
+    pub ultimate_strength: f64,
+    /// ρ (kg/m³).
+    pub density: f64,
+    /// Natural outer diameters (mm).
+    pub diameter_range_mm: [f64; 2],
+    /// Wall thickness t(D) in mm: `slope · D + intercept_mm` (slope 0 for a fixed wall).
+    pub wall_slope: f64,
+    pub wall_intercept_mm: f64,
+    pub sources: String,
+}
+
+/// The result of a pole design.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct PoleDesignResult {
+    /// Softest stiffness (N/m): sag M g / K ≤ H/2.
+    pub k_min: f64,
+    /// Stiffest (N/m).
+    pub k_max: f64,
+    /// `model` or `given`.
+    pub k_max_source: String,
+    pub species: SpeciesDto,
+    pub region: Vec<RegionRowDto>,
+    /// Whether any diameter works.
+    pub feasible: bool,
+    /// Diameters that work (mm), null if none.
+    pub feasible_diameter_mm: Option<[f64; 2]>,
+    /// The verdict on the pole in hand, if given.
+    pub pole: Option<PoleVerdictDto>,
+    /// Plain-language advice.
+    pub advice: Vec<String>,
+    /// The region as an SVG chart (diameter in mm, length in m), like thesis Figure 7.8.
+    pub region_svg: String,
+}
