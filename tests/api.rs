@@ -798,3 +798,173 @@ async fn species_lists_both_bamboos_in_both_scripts() {
     assert_eq!(s[0]["elastic_modulus_range"][0], 20.6e9);
     assert_eq!(s[2]["elastic_modulus_range"][0], 2.9e9);
 }
+
+fn assert_svg(svg: &str, labels: &[&str]) {
+    let doc = roxmltree::Document::parse(svg).unwrap_or_else(|e| panic!("SVG is not XML: {e}"));
+    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    for l in labels {
+        assert!(svg.contains(l), "axis label {l:?} missing");
+    }
+    assert!(
+        !svg.contains("<script") && !svg.contains("@import") && !svg.contains("href="),
+        "no scripts or external references"
+    );
+}
+
+#[tokio::test]
+async fn sweeps_return_points_in_grid_order_with_csv_and_svg() {
+    let app = app().await;
+    let body = r#"{"model": {"preset": "ch4-energetics"}, "parameter": "suspension_stiffness",
+                   "range": {"start": 0, "stop": 15000, "count": 31}, "transient_strides": 40, "measure_strides": 5}"#;
+    let out = call(&app, waiting("/v1/sweeps", body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let job = out.json();
+    let r = &job["result"];
+    assert_eq!(r["shape"], json!([31]));
+    let pts = r["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 31);
+    assert_eq!(pts[2]["values"]["suspension_stiffness"], 1000.0);
+    assert_eq!(pts[2]["outcome"]["status"], "completed");
+    let id = job["id"].as_str().unwrap();
+
+    // CSV: one header, one row per point, numbers parse back to the JSON's
+    let csv = call(&app, get(&format!("/v1/jobs/{id}/result.csv"))).await;
+    assert_eq!(csv.status, StatusCode::OK);
+    assert!(csv
+        .headers
+        .get(header::CONTENT_TYPE)
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .starts_with("text/csv"));
+    let text = String::from_utf8(csv.body).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 32);
+    let head: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(head[0], "suspension_stiffness (N/m)");
+    let ipeak = head
+        .iter()
+        .position(|h| *h == "peak_load_force (N)")
+        .unwrap();
+    for (i, line) in lines[1..].iter().enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), head.len());
+        let v: f64 = cells[ipeak].parse().unwrap();
+        assert_eq!(v, pts[i]["summary"]["peak_load_force"].as_f64().unwrap());
+    }
+    // Accept: text/csv on the job itself
+    let req = Request::get(format!("/v1/jobs/{id}"))
+        .header(header::ACCEPT, "text/csv")
+        .body(Body::empty())
+        .unwrap();
+    let same = call(&app, req).await;
+    assert_eq!(String::from_utf8(same.body).unwrap(), text);
+
+    // SVG
+    let svg = call(&app, get(&format!("/v1/jobs/{id}/plot.svg?y=avg_speed"))).await;
+    assert_eq!(svg.status, StatusCode::OK);
+    assert_eq!(
+        svg.headers.get(header::CONTENT_TYPE).unwrap(),
+        "image/svg+xml"
+    );
+    assert_svg(
+        &String::from_utf8(svg.body).unwrap(),
+        &["suspension_stiffness (N/m)", "avg_speed (m/s)"],
+    );
+    let bad = call(&app, get(&format!("/v1/jobs/{id}/plot.svg?y=nonsense"))).await;
+    assert_eq!(bad.status, StatusCode::BAD_REQUEST);
+
+    // 2-D: a heat map
+    let body = r#"{"parameter": "suspension_stiffness", "values": [300, 900, 1500],
+                   "second": {"parameter": "suspension_damping", "range": {"start": 1, "stop": 100, "count": 3}},
+                   "transient_strides": 10, "measure_strides": 3}"#;
+    let job = call(&app, waiting("/v1/sweeps", body)).await.json();
+    assert_eq!(job["result"]["shape"], json!([3, 3]));
+    let id = job["id"].as_str().unwrap();
+    let svg = call(&app, get(&format!("/v1/jobs/{id}/plot.svg"))).await;
+    assert_svg(
+        &String::from_utf8(svg.body).unwrap(),
+        &[
+            "suspension_stiffness (N/m)",
+            "suspension_damping (N·s/m)",
+            "peak_load_force (N)",
+        ],
+    );
+}
+
+#[tokio::test]
+async fn simulation_csv_and_plot_cover_the_trajectory() {
+    let app = app().await;
+    let job = call(
+        &app,
+        waiting("/v1/simulations", r#"{"strides": 4, "sample_hz": 100}"#),
+    )
+    .await
+    .json();
+    let id = job["id"].as_str().unwrap();
+    let n = job["result"]["trajectory"]["t"].as_array().unwrap().len();
+    let csv = String::from_utf8(
+        call(&app, get(&format!("/v1/jobs/{id}/result.csv")))
+            .await
+            .body,
+    )
+    .unwrap();
+    assert_eq!(csv.lines().count(), n + 1);
+    assert!(csv.starts_with("t (s),x (m),y (m)"));
+    let svg = String::from_utf8(
+        call(&app, get(&format!("/v1/jobs/{id}/plot.svg")))
+            .await
+            .body,
+    )
+    .unwrap();
+    assert_svg(&svg, &["t (s)", "height (m)", "force (N)"]);
+    // downloads of an unfinished or unknown job
+    let out = call(
+        &app,
+        get("/v1/jobs/0b6f0f5e-7d43-4a3c-9a8e-000000000000/result.csv"),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::NOT_FOUND);
+}
+
+#[tokio::test]
+async fn sweep_requests_are_validated() {
+    let app = app().await;
+    for (body, field) in [
+        (r#"{"parameter": "nope", "values": [1]}"#, "parameter"),
+        (r#"{"parameter": "suspension_stiffness"}"#, "values"),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 0, "stop": 1, "count": 0}}"#,
+            "range.count",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 0, "stop": 1, "count": 20000}}"#,
+            "range.count",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "values": [1], "second": {"parameter": "suspension_stiffness", "values": [1]}}"#,
+            "second.parameter",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 0, "stop": 1, "count": 1000}, "second": {"parameter": "load_mass", "range": {"start": 1, "stop": 2, "count": 1000}}}"#,
+            "second",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "values": [1], "measure_strides": 0}"#,
+            "measure_strides",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "values": [1], "transient_strides": 5000}"#,
+            "transient_strides",
+        ),
+    ] {
+        let out = call(&app, post_json("/v1/sweeps", body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
+    }
+}

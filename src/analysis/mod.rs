@@ -6,6 +6,7 @@
 pub mod continuation;
 pub mod fixed_point;
 pub mod return_map;
+pub mod sweep;
 
 pub use fixed_point::{
     find_fixed_point, FixedPoint, FixedPointOptions, JacobianMethod, Multiplier, Stability,

@@ -171,7 +171,7 @@ pub fn run_simulation(
 }
 
 /// Reports to the job context; stops when the job is cancelled or timed out.
-struct CtxProgress<'a>(&'a JobContext);
+pub(crate) struct CtxProgress<'a>(pub(crate) &'a JobContext);
 impl Progress for CtxProgress<'_> {
     fn report(&self, f: f64) -> bool {
         self.0.set_progress(f);
@@ -471,6 +471,7 @@ pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
         JobKind::PoleDesign => {
             to_value(&super::pole_exec::plan_pole_design(&from_value(body)?)?.normalized)
         }
+        JobKind::Sweep => to_value(&super::sweep_exec::plan_sweep(&from_value(body)?)?.normalized),
         other => Err(ApiError::NotFound(format!(
             "job kind {} is not available yet",
             other.as_str()
@@ -519,6 +520,11 @@ impl Executor for CoreExecutor {
             JobKind::Continuation => {
                 let plan = plan_continuation(&from_value(request).map_err(bad)?).map_err(bad)?;
                 serde_json::to_value(run_continuation(&plan, ctx)?)
+            }
+            JobKind::Sweep => {
+                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                serde_json::to_value(super::sweep_exec::run_sweep_job(&plan, ctx)?)
             }
             JobKind::PoleDesign => {
                 let plan = super::pole_exec::plan_pole_design(&from_value(request).map_err(bad)?)

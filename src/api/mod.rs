@@ -1,11 +1,13 @@
 //! HTTP: routes, request/response types (serde + utoipa), the one error type
 //! that maps to HTTP, and the OpenAPI document.
 
+pub mod downloads;
 pub mod error;
 pub mod exec;
 pub mod model_dto;
 pub mod pole_exec;
 pub mod routes;
+pub mod sweep_exec;
 pub mod types;
 
 use crate::jobs::JobSystem;
@@ -75,9 +77,12 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(routes::post_fixed_point))
         .routes(routes!(routes::post_continuation))
         .routes(routes!(routes::post_pole_design))
+        .routes(routes!(routes::post_sweep))
         .routes(routes!(routes::list_species))
         .routes(routes!(routes::get_job, routes::delete_job))
         .routes(routes!(routes::list_jobs))
+        .routes(routes!(routes::get_result_csv))
+        .routes(routes!(routes::get_plot_svg))
         .routes(routes!(routes::list_presets))
         .routes(routes!(routes::healthz))
         .routes(routes!(routes::readyz))

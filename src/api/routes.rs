@@ -192,6 +192,38 @@ pub async fn post_pole_design(
     submit(&state, JobKind::PoleDesign, body, &headers).await
 }
 
+/// Metrics over a 1-D or 2-D parameter grid.
+///
+/// Any model field (or `initial.speed`, `initial.angle_deg`); `simulate` mode
+/// measures after transients, `orbit` mode on the periodic orbit. Each point
+/// has its own outcome; one failed point never fails the job.
+#[utoipa::path(
+    post,
+    path = "/v1/sweeps",
+    tag = "jobs",
+    request_body = SweepRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_sweep(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::Sweep, body, &headers).await
+}
+
 /// Pole materials: Kao Zhu and Mao Zhu bamboo, PVC.
 #[utoipa::path(get, path = "/v1/species", tag = "reference", responses((status = 200, body = Vec<SpeciesDto>)))]
 pub async fn list_species() -> Json<Vec<SpeciesDto>> {
@@ -206,28 +238,114 @@ fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> 
     Ok(id)
 }
 
-/// One job.
+fn text(content_type: &'static str, body: String) -> Response {
+    ([(header::CONTENT_TYPE, content_type)], body).into_response()
+}
+
+/// A finished job's result as CSV (a header row with units).
 #[utoipa::path(
     get,
-    path = "/v1/jobs/{id}",
+    path = "/v1/jobs/{id}/result.csv",
     tag = "jobs",
     params(("id" = String, Path, description = "Job id (UUID)")),
     responses(
-        (status = 200, description = "The job", body = JobDto),
+        (status = 200, description = "CSV", content_type = "text/csv", body = String),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Not succeeded, or no CSV for this kind", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn get_job(
+pub async fn get_result_csv(
     State(state): State<AppState>,
     id: Result<Path<String>, PathRejection>,
-) -> Result<Json<JobDto>, ApiError> {
+) -> Result<Response, ApiError> {
     let id = parse_id(id)?;
     let rec = state
         .jobs
         .get(&id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
-    Ok(Json(rec.into()))
+    Ok(text(
+        "text/csv; charset=utf-8",
+        super::downloads::csv(&rec)?,
+    ))
+}
+
+/// The metric to plot.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct PlotQuery {
+    /// A summary metric (sweeps; default `peak_load_force`), `max_modulus`, or a
+    /// fixed-point field (continuations; default `max_modulus`).
+    pub y: Option<String>,
+}
+
+/// A finished job's result as an SVG chart (2-D sweeps: a heat map; simulations:
+/// heights and load force over time).
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}/plot.svg",
+    tag = "jobs",
+    params(("id" = String, Path, description = "Job id (UUID)"), PlotQuery),
+    responses(
+        (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
+        (status = 400, description = "Unknown metric", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Not succeeded, or no plot for this kind", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_plot_svg(
+    State(state): State<AppState>,
+    id: Result<Path<String>, PathRejection>,
+    q: Result<Query<PlotQuery>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let id = parse_id(id)?;
+    let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
+    let rec = state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    Ok(text(
+        "image/svg+xml",
+        super::downloads::svg(&rec, q.y.as_deref())?,
+    ))
+}
+
+/// One job. With `Accept: text/csv`, its result as CSV.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}",
+    tag = "jobs",
+    params(("id" = String, Path, description = "Job id (UUID)")),
+    responses(
+        (status = 200, description = "The job (or its CSV with `Accept: text/csv`)", body = JobDto),
+        (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "CSV asked of an unfinished job", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_job(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let id = parse_id(id)?;
+    let rec = state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let wants_csv = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|a| a.contains("text/csv") && !a.contains("application/json"));
+    if wants_csv {
+        return Ok(text(
+            "text/csv; charset=utf-8",
+            super::downloads::csv(&rec)?,
+        ));
+    }
+    Ok(Json(JobDto::from(rec)).into_response())
 }
 
 /// Cancel a job.

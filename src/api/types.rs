@@ -652,3 +652,86 @@ pub struct PoleDesignResult {
     /// The region as an SVG chart (diameter in mm, length in m), like thesis Figure 7.8.
     pub region_svg: String,
 }
+
+/// `{start, stop, count}`: `count` evenly spaced values including both ends.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RangeDto {
+    pub start: f64,
+    pub stop: f64,
+    /// 1–10000.
+    #[schema(minimum = 1, maximum = 10000)]
+    pub count: u32,
+}
+
+/// The second axis of a 2-D sweep.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SecondAxisDto {
+    pub parameter: String,
+    pub values: Option<Vec<f64>>,
+    pub range: Option<RangeDto>,
+}
+
+/// How sweep points are measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepModeDto {
+    /// After `transient_strides`, over `measure_strides` (default).
+    #[default]
+    Simulate,
+    /// On the periodic orbit, each point seeded from its neighbour's fixed point.
+    Orbit,
+}
+
+/// `POST /v1/sweeps`.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    pub model: Option<ModelDto>,
+    pub initial: Option<InitialDto>,
+    /// A model field (`suspension_stiffness`, `hip_torque.gain`, …) or `initial.speed`, `initial.angle_deg`.
+    pub parameter: String,
+    /// The values (at most 10000), or a `range`.
+    pub values: Option<Vec<f64>>,
+    pub range: Option<RangeDto>,
+    /// A second parameter for a 2-D grid (at most 40000 points in all).
+    pub second: Option<SecondAxisDto>,
+    pub mode: Option<SweepModeDto>,
+    /// Simulate mode: strides before measuring, 0–2000. Default 60.
+    pub transient_strides: Option<u32>,
+    /// Simulate mode: strides measured, 1–200. Default 10.
+    pub measure_strides: Option<u32>,
+    /// Relative tolerance, 1e-13–1e-5. Default 1e-9.
+    pub tolerance: Option<f64>,
+}
+
+/// How a sweep point ended.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct PointOutcomeDto {
+    /// `completed`, `fell`, `no_convergence` or `invalid`.
+    pub status: String,
+    pub reason: Option<String>,
+}
+
+/// One point of a sweep.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepPointDto {
+    /// The swept values by parameter name.
+    pub values: std::collections::BTreeMap<String, f64>,
+    pub outcome: PointOutcomeDto,
+    pub summary: Option<SummaryDto>,
+    /// Orbit mode.
+    pub fixed_point: Option<TouchdownDto>,
+    pub max_modulus: Option<f64>,
+}
+
+/// The result of a sweep: points in grid order (the first parameter fastest).
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct SweepResult {
+    /// The swept parameters, first then second.
+    pub parameters: Vec<String>,
+    /// Points along each parameter.
+    pub shape: Vec<usize>,
+    pub points: Vec<SweepPointDto>,
+}

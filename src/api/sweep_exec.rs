@@ -1,0 +1,240 @@
+//! Sweep jobs.
+
+use super::error::ApiError;
+use super::exec::{check_parameter, CtxProgress};
+use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
+use super::types::*;
+use crate::analysis::sweep::{run_sweep, Axis, Mode, PointOutcome};
+use crate::analysis::AnalysisError;
+use crate::jobs::{JobContext, JobFailure};
+use crate::model::{Params, SimOptions, Touchdown};
+
+/// Limits.
+pub const MAX_AXIS: usize = 10_000;
+pub const MAX_POINTS: usize = 40_000;
+
+pub struct SweepPlan {
+    pub params: Params,
+    pub touchdown: Touchdown,
+    pub first: (String, Axis, Vec<f64>),
+    pub second: Option<(String, Axis, Vec<f64>)>,
+    pub mode: Mode,
+    pub tol: f64,
+    pub normalized: SweepRequest,
+}
+
+fn grid(
+    field: &str,
+    values: &Option<Vec<f64>>,
+    range: &Option<RangeDto>,
+) -> Result<Vec<f64>, ApiError> {
+    match (values, range) {
+        (Some(v), None) => {
+            if v.is_empty() || v.len() > MAX_AXIS {
+                return Err(ApiError::field(
+                    format!("{field}values"),
+                    format!("must have 1–{MAX_AXIS} values"),
+                ));
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(ApiError::field(
+                    format!("{field}values[{i}]"),
+                    "must be a finite number",
+                ));
+            }
+            Ok(v.clone())
+        }
+        (None, Some(r)) => {
+            if !(r.start.is_finite() && r.stop.is_finite()) {
+                return Err(ApiError::field(
+                    format!("{field}range"),
+                    "start and stop must be finite",
+                ));
+            }
+            if r.count == 0 || r.count as usize > MAX_AXIS {
+                return Err(ApiError::field(
+                    format!("{field}range.count"),
+                    format!("must be in [1, {MAX_AXIS}]"),
+                ));
+            }
+            let n = r.count as usize;
+            Ok((0..n)
+                .map(|i| {
+                    if n == 1 {
+                        r.start
+                    } else {
+                        r.start + (r.stop - r.start) * i as f64 / (n - 1) as f64
+                    }
+                })
+                .collect())
+        }
+        _ => Err(ApiError::field(
+            format!("{field}values"),
+            "give either values or range",
+        )),
+    }
+}
+
+fn axis(field: &str, name: &str, p: &Params) -> Result<Axis, ApiError> {
+    let a = Axis::parse(name).ok_or_else(|| {
+        ApiError::field(
+            field,
+            format!(
+                "unknown parameter {name:?}; a model field, initial.speed or initial.angle_deg"
+            ),
+        )
+    })?;
+    if let Axis::Model(n) = &a {
+        check_parameter(field, n, p)?;
+    }
+    Ok(a)
+}
+
+pub fn plan_sweep(req: &SweepRequest) -> Result<SweepPlan, ApiError> {
+    let model = req.model.clone().unwrap_or_default();
+    let params = model.to_params().map_err(|e| ApiError::param("model", e))?;
+    let initial: InitialDto = req.initial.clone().unwrap_or_default();
+    let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
+    let a1 = axis("parameter", &req.parameter, &params)?;
+    let v1 = grid("", &req.values, &req.range)?;
+    let second = match &req.second {
+        None => None,
+        Some(s) => {
+            let a2 = axis("second.parameter", &s.parameter, &params)?;
+            if s.parameter == req.parameter {
+                return Err(ApiError::field(
+                    "second.parameter",
+                    "must differ from parameter",
+                ));
+            }
+            let v2 = grid("second.", &s.values, &s.range)?;
+            Some((s.parameter.clone(), a2, v2))
+        }
+    };
+    let n = v1.len() * second.as_ref().map_or(1, |s| s.2.len());
+    if n > MAX_POINTS {
+        return Err(ApiError::field(
+            "second",
+            format!("{n} points; at most {MAX_POINTS}"),
+        ));
+    }
+    let mode_dto = req.mode.unwrap_or_default();
+    let transient = req.transient_strides.unwrap_or(60);
+    let measure = req.measure_strides.unwrap_or(10);
+    if transient > 2000 {
+        return Err(ApiError::field("transient_strides", "must be in [0, 2000]"));
+    }
+    if measure == 0 || measure > 200 {
+        return Err(ApiError::field("measure_strides", "must be in [1, 200]"));
+    }
+    let tol = req.tolerance.unwrap_or(1e-9);
+    if !(tol.is_finite() && (1e-13..=1e-5).contains(&tol)) {
+        return Err(ApiError::field("tolerance", "must be in [1e-13, 1e-5]"));
+    }
+    let mode = match mode_dto {
+        SweepModeDto::Simulate => Mode::Simulate { transient, measure },
+        SweepModeDto::Orbit => Mode::Orbit {
+            settle: transient.max(1),
+        },
+    };
+    let normalized = SweepRequest {
+        model: Some(ModelDto::resolved(&model, &params)),
+        initial: Some(initial.resolved(&params, &touchdown)),
+        parameter: req.parameter.clone(),
+        values: Some(v1.clone()),
+        range: None,
+        second: second.as_ref().map(|(n, _, v)| SecondAxisDto {
+            parameter: n.clone(),
+            values: Some(v.clone()),
+            range: None,
+        }),
+        mode: Some(mode_dto),
+        transient_strides: Some(transient),
+        measure_strides: Some(measure),
+        tolerance: Some(tol),
+    };
+    Ok(SweepPlan {
+        params,
+        touchdown,
+        first: (req.parameter.clone(), a1, v1),
+        second,
+        mode,
+        tol,
+        normalized,
+    })
+}
+
+pub fn run_sweep_job(plan: &SweepPlan, ctx: &JobContext) -> Result<SweepResult, JobFailure> {
+    let progress = CtxProgress(ctx);
+    let second = plan.second.as_ref().map(|(_, a, v)| (a, v.as_slice()));
+    let pts = ctx
+        .install(|| {
+            run_sweep(
+                &plan.params,
+                &plan.touchdown,
+                (&plan.first.1, &plan.first.2),
+                second,
+                plan.mode,
+                SimOptions::with_rtol(plan.tol),
+                &progress,
+            )
+        })
+        .map_err(|e| match e {
+            AnalysisError::Stopped => ctx.interrupted().unwrap_or(JobFailure::Cancelled),
+            AnalysisError::Param(p) => JobFailure::Failed {
+                title: "Invalid parameter".into(),
+                detail: p.to_string(),
+            },
+        })?;
+    let mut names = vec![plan.first.0.clone()];
+    let mut shape = vec![plan.first.2.len()];
+    if let Some((n, _, v)) = &plan.second {
+        names.push(n.clone());
+        shape.push(v.len());
+    }
+    let points = pts
+        .into_iter()
+        .map(|p| {
+            let mut z = [0.0; 4];
+            if let Some(f) = &p.fixed_point {
+                z[..f.len()].copy_from_slice(f);
+            }
+            SweepPointDto {
+                values: names
+                    .iter()
+                    .cloned()
+                    .zip(p.values.iter().copied())
+                    .collect(),
+                outcome: match &p.outcome {
+                    PointOutcome::Completed => PointOutcomeDto {
+                        status: "completed".into(),
+                        reason: None,
+                    },
+                    PointOutcome::Fell(f) => PointOutcomeDto {
+                        status: "fell".into(),
+                        reason: Some(f.reason.code().into()),
+                    },
+                    PointOutcome::NoConvergence => PointOutcomeDto {
+                        status: "no_convergence".into(),
+                        reason: None,
+                    },
+                    PointOutcome::Invalid(e) => PointOutcomeDto {
+                        status: "invalid".into(),
+                        reason: Some(e.to_string()),
+                    },
+                },
+                summary: p.summary.map(SummaryDto::from),
+                fixed_point: p
+                    .fixed_point
+                    .as_ref()
+                    .map(|_| TouchdownDto::from_section(z, p.single_mass)),
+                max_modulus: p.max_modulus,
+            }
+        })
+        .collect();
+    Ok(SweepResult {
+        parameters: names,
+        shape,
+        points,
+    })
+}
