@@ -968,3 +968,48 @@ async fn sweep_requests_are_validated() {
         assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
     }
 }
+
+#[tokio::test]
+async fn basin_jobs_label_the_grid() {
+    let app = app().await;
+    let body = r#"{"model": {"suspension_damping": 100}, "x": {"field": "speed", "range": {"start": 2, "stop": 4}},
+                   "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5], "strides": 150}"#;
+    let out = call(&app, waiting("/v1/basins", body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let r = &out.json()["result"];
+    assert_eq!(r["labels"].as_array().unwrap().len(), 5);
+    assert_eq!(r["labels"][0].as_array().unwrap().len(), 6);
+    assert_eq!(r["x"].as_array().unwrap().len(), 6);
+    assert!(!r["attractors"].as_array().unwrap().is_empty());
+    for (body, field) in [
+        (
+            r#"{"x": {"field": "height", "range": {"start": 2, "stop": 4}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5]}"#,
+            "x.field",
+        ),
+        (
+            r#"{"x": {"field": "speed", "range": {"start": 4, "stop": 2}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5]}"#,
+            "x.range",
+        ),
+        (
+            r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}}, "y": {"field": "speed", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5]}"#,
+            "y.field",
+        ),
+        (
+            r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [1000, 5]}"#,
+            "resolution[0]",
+        ),
+        (
+            r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5], "strides": 0}"#,
+            "strides",
+        ),
+    ] {
+        let out = call(&app, post_json("/v1/basins", body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
+    }
+}

@@ -317,7 +317,7 @@ pub fn find_fixed_point(
             }
             Err(MapError::Fell(f)) => return Ok(FixedPoint::failed(z, f, settled)),
         }
-        if i % 16 == 0 && !progress.report(0.5 * i as f64 / opts.settle_strides as f64) {
+        if i.is_multiple_of(16) && !progress.report(0.5 * i as f64 / opts.settle_strides as f64) {
             return Err(AnalysisError::Stopped);
         }
     }

@@ -3,6 +3,7 @@
 //! multipliers, continuation through folds, basins, and sweeps.
 //! Pure: no HTTP, async, storage or JSON.
 
+pub mod basin;
 pub mod continuation;
 pub mod fixed_point;
 pub mod return_map;

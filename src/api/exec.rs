@@ -472,10 +472,7 @@ pub fn normalize(kind: JobKind, body: &Value) -> Result<Value, ApiError> {
             to_value(&super::pole_exec::plan_pole_design(&from_value(body)?)?.normalized)
         }
         JobKind::Sweep => to_value(&super::sweep_exec::plan_sweep(&from_value(body)?)?.normalized),
-        other => Err(ApiError::NotFound(format!(
-            "job kind {} is not available yet",
-            other.as_str()
-        ))),
+        JobKind::Basin => to_value(&super::basin_exec::plan_basin(&from_value(body)?)?.normalized),
     }
 }
 
@@ -521,6 +518,11 @@ impl Executor for CoreExecutor {
                 let plan = plan_continuation(&from_value(request).map_err(bad)?).map_err(bad)?;
                 serde_json::to_value(run_continuation(&plan, ctx)?)
             }
+            JobKind::Basin => {
+                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                serde_json::to_value(super::basin_exec::run_basin(&plan, ctx)?)
+            }
             JobKind::Sweep => {
                 let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
                     .map_err(bad)?;
@@ -530,12 +532,6 @@ impl Executor for CoreExecutor {
                 let plan = super::pole_exec::plan_pole_design(&from_value(request).map_err(bad)?)
                     .map_err(bad)?;
                 serde_json::to_value(super::pole_exec::run_pole_design(&plan, ctx)?)
-            }
-            other => {
-                return Err(JobFailure::Failed {
-                    title: "Unsupported job kind".into(),
-                    detail: format!("{} jobs are not available in this version", other.as_str()),
-                })
             }
         };
         out.map_err(|e| JobFailure::Failed {

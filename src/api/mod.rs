@@ -1,6 +1,7 @@
 //! HTTP: routes, request/response types (serde + utoipa), the one error type
 //! that maps to HTTP, and the OpenAPI document.
 
+pub mod basin_exec;
 pub mod downloads;
 pub mod error;
 pub mod exec;
@@ -78,6 +79,7 @@ fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(routes::post_continuation))
         .routes(routes!(routes::post_pole_design))
         .routes(routes!(routes::post_sweep))
+        .routes(routes!(routes::post_basin))
         .routes(routes!(routes::list_species))
         .routes(routes!(routes::get_job, routes::delete_job))
         .routes(routes!(routes::list_jobs))

@@ -224,6 +224,38 @@ pub async fn post_sweep(
     submit(&state, JobKind::Sweep, body, &headers).await
 }
 
+/// Basin of attraction on a 2-D grid of touchdown states.
+///
+/// Each cell is iterated until it settles, falls, or `strides` run out;
+/// attractors are found by clustering settled end points. Labels: attractor
+/// index, -1 fell, -2 undecided.
+#[utoipa::path(
+    post,
+    path = "/v1/basins",
+    tag = "jobs",
+    request_body = BasinRequest,
+    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
+    responses(
+        (status = 201, description = "Finished within the wait", body = JobDto),
+        (status = 202, description = "Queued (or still running)", body = JobDto,
+            headers(("Location" = String, description = "/v1/jobs/{id}"))),
+        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
+pub async fn post_basin(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<BasinRequest>,
+) -> Result<Response, ApiError> {
+    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+    submit(&state, JobKind::Basin, body, &headers).await
+}
+
 /// Pole materials: Kao Zhu and Mao Zhu bamboo, PVC.
 #[utoipa::path(get, path = "/v1/species", tag = "reference", responses((status = 200, body = Vec<SpeciesDto>)))]
 pub async fn list_species() -> Json<Vec<SpeciesDto>> {

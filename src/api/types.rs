@@ -735,3 +735,41 @@ pub struct SweepResult {
     pub shape: Vec<usize>,
     pub points: Vec<SweepPointDto>,
 }
+
+/// One axis of a basin grid.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BasinAxisDto {
+    /// `speed` (m/s), `angle_deg` (degrees), `load_height` (m) or `load_velocity` (m/s).
+    pub field: String,
+    pub range: SpanDto,
+}
+
+/// `POST /v1/basins`.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BasinRequest {
+    pub model: Option<ModelDto>,
+    /// The touchdown the two other coordinates come from (default: chapter 4.1).
+    pub initial: Option<InitialDto>,
+    pub x: BasinAxisDto,
+    pub y: BasinAxisDto,
+    /// `[nx, ny]`, each 2–500, at most 40000 cells.
+    pub resolution: [u32; 2],
+    /// Strides per cell at most, 1–2000. Default 60.
+    pub strides: Option<u32>,
+    /// Relative tolerance, 1e-12–1e-5. Default 1e-9.
+    pub tolerance: Option<f64>,
+}
+
+/// The result of a basin job.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+pub struct BasinResult {
+    /// Attractors found (period-1 gaits), as touchdown states.
+    pub attractors: Vec<TouchdownDto>,
+    /// `labels[iy][ix]`: attractor index, -1 fell, -2 undecided.
+    pub labels: Vec<Vec<i32>>,
+    /// Grid values along x and y (in the fields' units).
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
