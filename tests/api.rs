@@ -1013,3 +1013,87 @@ async fn basin_jobs_label_the_grid() {
         assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
     }
 }
+
+#[tokio::test]
+async fn every_figure_request_in_the_catalogue_is_accepted() {
+    let (app, _jobs) = app_with(
+        Settings {
+            workers: 1,
+            queue_capacity: 100,
+            ..Settings::default()
+        },
+        HttpSettings::default(),
+    )
+    .await;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/figures");
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "json") {
+            let spec: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            let out = call(
+                &app,
+                post_json(spec["route"].as_str().unwrap(), &spec["body"].to_string()),
+            )
+            .await;
+            assert_eq!(
+                out.status,
+                StatusCode::ACCEPTED,
+                "{}: {}",
+                p.display(),
+                String::from_utf8_lossy(&out.body)
+            );
+            let id = out.json()["id"].as_str().unwrap().to_string();
+            let _ = call(
+                &app,
+                Request::delete(format!("/v1/jobs/{id}"))
+                    .body(Body::empty())
+                    .unwrap(),
+            )
+            .await;
+            n += 1;
+        }
+    }
+    assert!(n >= 20, "{n} figure requests");
+}
+
+#[tokio::test]
+async fn a_trajectory_can_cover_only_the_measured_strides() {
+    let app = app().await;
+    let all = call(
+        &app,
+        waiting(
+            "/v1/simulations",
+            r#"{"strides": 10, "measure_strides": 2, "sample_hz": 200}"#,
+        ),
+    )
+    .await
+    .json();
+    let some = call(
+        &app,
+        waiting(
+            "/v1/simulations",
+            r#"{"strides": 10, "measure_strides": 2, "sample_hz": 200, "trajectory": "measured"}"#,
+        ),
+    )
+    .await
+    .json();
+    let t_all = all["result"]["trajectory"]["t"].as_array().unwrap();
+    let t_some = some["result"]["trajectory"]["t"].as_array().unwrap();
+    let start = some["result"]["strides"][8]["t_touchdown"]
+        .as_f64()
+        .unwrap();
+    assert!(t_some.len() < t_all.len() / 3);
+    assert!(t_some[0].as_f64().unwrap() >= start);
+    // the same samples, and the same solution
+    let first = t_some[0].as_f64().unwrap();
+    let i = t_all
+        .iter()
+        .position(|t| t.as_f64().unwrap() == first)
+        .unwrap();
+    assert_eq!(
+        all["result"]["trajectory"]["y"][i],
+        some["result"]["trajectory"]["y"][0]
+    );
+    assert_eq!(all["result"]["strides"], some["result"]["strides"]);
+}

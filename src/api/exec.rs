@@ -84,6 +84,7 @@ pub fn plan_simulation(req: &SimulationRequest) -> Result<SimulationPlan, ApiErr
         sample_hz: Some(sample_hz),
         tolerance: Some(tol),
         method: Some(method),
+        trajectory: Some(req.trajectory.unwrap_or_default()),
     };
     Ok(SimulationPlan {
         params,
@@ -126,9 +127,16 @@ pub fn run_simulation(
     let mut records = Vec::with_capacity(plan.strides as usize);
     let mut sampler = TrajectorySampler::new(plan.sample_hz, limits::MAX_SAMPLES);
     let mut failure = None;
+    let window = match plan.normalized.trajectory.unwrap_or_default() {
+        TrajectoryWindow::All => 0,
+        TrajectoryWindow::Measured => plan.strides - plan.measure,
+    };
     for i in 0..plan.strides {
         ctx.checkpoint()?;
-        let out = if plan.sample_hz > 0.0 {
+        if i == window && window > 0 {
+            sampler.set_from(sim.time());
+        }
+        let out = if plan.sample_hz > 0.0 && i >= window {
             sim.run_stride(&mut sampler)
         } else {
             sim.run_stride(&mut NoObserver)

@@ -176,6 +176,18 @@ pub struct SimulationRequest {
     pub tolerance: Option<f64>,
     /// The integrator. Default `dop853`.
     pub method: Option<MethodDto>,
+    /// Which strides the trajectory covers: `all` (default) or `measured` (the last
+    /// `measure_strides`).
+    pub trajectory: Option<TrajectoryWindow>,
+}
+
+/// Which strides a sampled trajectory covers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TrajectoryWindow {
+    #[default]
+    All,
+    Measured,
 }
 
 /// How a run ended.

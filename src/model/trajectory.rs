@@ -78,6 +78,11 @@ impl TrajectorySampler {
         self.from = t;
         self
     }
+    /// Skip samples before `t` (from now on).
+    pub fn set_from(&mut self, t: f64) {
+        self.from = t;
+        self.next_k = self.next_k.max((t * self.rate).ceil() as u64);
+    }
     fn full(&self) -> bool {
         self.out.len() >= self.max_samples
     }
