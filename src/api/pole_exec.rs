@@ -402,6 +402,26 @@ pub fn cached_k_max(carrier: &Carrier, ratio: f64) -> Option<f64> {
     v
 }
 
+/// The rigid-load peak force for a carrier (K = 500000 N/m, B = 5450 N·s/m), cached.
+pub fn cached_rigid_peak(carrier: &Carrier) -> Option<f64> {
+    static C: OnceLock<Mutex<HashMap<(u64, u64, u64), Option<f64>>>> = OnceLock::new();
+    let c = C.get_or_init(|| Mutex::new(HashMap::new()));
+    let key = (
+        carrier.body_mass.to_bits(),
+        carrier.load_mass.to_bits(),
+        carrier.target_speed.to_bits(),
+    );
+    if let Some(v) = c.lock().ok().and_then(|m| m.get(&key).copied()) {
+        return v;
+    }
+    let mut g = None;
+    let v = steady_peak_force(carrier, 500_000.0, 5450.0, &mut g);
+    if let Ok(mut m) = c.lock() {
+        m.insert(key, v);
+    }
+    v
+}
+
 fn region_svg(plan: &PolePlan, rows: &[RegionRowDto]) -> String {
     let x: Vec<f64> = rows.iter().map(|r| r.outer_diameter_mm).collect();
     let feasible: Vec<&RegionRowDto> = rows.iter().filter(|r| r.feasible).collect();
@@ -515,8 +535,7 @@ pub fn run_pole_design(plan: &PolePlan, ctx: &JobContext) -> Result<PoleDesignRe
         let j = judge_pole(section, length, arm, &plan.material, &c, k_measured);
         let mut guess = None;
         let peak = steady_peak_force(&carrier, j.k_eff, 1.77, &mut guess);
-        let mut g2 = None;
-        let rigid = steady_peak_force(&carrier, 500_000.0, 5450.0, &mut g2);
+        let rigid = cached_rigid_peak(&carrier);
         advice.push(match j.verdict {
             Verdict::Good => format!("Your pole is good: it sags {:.0} cm with the load.", j.static_sag * 100.0),
             Verdict::TooStiff => "Your pole is too stiff: it will pass more of the load's bounce to your shoulder. Use a longer or thinner pole, or tie the loads at its very ends.".into(),
