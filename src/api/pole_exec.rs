@@ -402,9 +402,11 @@ pub fn cached_k_max(carrier: &Carrier, ratio: f64) -> Option<f64> {
     v
 }
 
+type RigidCache = Mutex<HashMap<(u64, u64, u64), Option<f64>>>;
+
 /// The rigid-load peak force for a carrier (K = 500000 N/m, B = 5450 N·s/m), cached.
 pub fn cached_rigid_peak(carrier: &Carrier) -> Option<f64> {
-    static C: OnceLock<Mutex<HashMap<(u64, u64, u64), Option<f64>>>> = OnceLock::new();
+    static C: OnceLock<RigidCache> = OnceLock::new();
     let c = C.get_or_init(|| Mutex::new(HashMap::new()));
     let key = (
         carrier.body_mass.to_bits(),
