@@ -182,18 +182,17 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         println!("listening on http://{local}");
         let grace = settings.shutdown_grace;
         let j = jobs.clone();
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                shutdown_signal().await;
-                tracing::info!("shutting down: new jobs are refused, running jobs get {} s", grace.as_secs());
-                tokio::spawn(async move {
-                    tokio::time::sleep(grace + Duration::from_secs(2)).await;
-                    tracing::warn!("connections still open after the grace period; exiting");
-                    std::process::exit(0);
-                });
-                j.shutdown().await;
-            })
-            .await
+        api::server::serve(listener, app, async move {
+            shutdown_signal().await;
+            tracing::info!("shutting down: new jobs are refused, running jobs get {} s", grace.as_secs());
+            tokio::spawn(async move {
+                tokio::time::sleep(grace + Duration::from_secs(2)).await;
+                tracing::warn!("connections still open after the grace period; exiting");
+                std::process::exit(0);
+            });
+            j.shutdown().await;
+        })
+        .await
             .context("server error")?;
         tracing::info!("stopped");
         Ok(())

@@ -1097,3 +1097,103 @@ async fn a_trajectory_can_cover_only_the_measured_strides() {
     );
     assert_eq!(all["result"]["strides"], some["result"]["strides"]);
 }
+
+#[tokio::test]
+async fn static_paths_with_dot_segments_answer_404() {
+    let app = app().await;
+    for p in [
+        "/../Cargo.toml",
+        "/%2e%2e%2fCargo.toml",
+        "/..%5cCargo.toml",
+        "/static/../Cargo.toml",
+        "/%2e%2e/%2e%2e/etc/passwd",
+    ] {
+        let out = call(&app, get(p)).await;
+        assert_eq!(out.status, StatusCode::NOT_FOUND, "{p}");
+        assert!(out.is_problem(), "{p}");
+    }
+}
+
+fn assert_all_finite(v: &Value, path: &str, allow_null: &[&str]) {
+    match v {
+        Value::Number(n) => assert!(n.as_f64().is_some_and(f64::is_finite), "{path}"),
+        Value::Null => assert!(
+            allow_null.iter().any(|a| path.ends_with(a)),
+            "null at {path}: a non-finite number?"
+        ),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| assert_all_finite(x, &format!("{path}[{i}]"), allow_null)),
+        Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| assert_all_finite(x, &format!("{path}.{k}"), allow_null)),
+        _ => {}
+    }
+}
+
+/// serde_json writes NaN and ±∞ as `null`: a result's nulls must all be fields
+/// that are legitimately absent.
+#[tokio::test]
+async fn no_result_of_any_job_kind_contains_a_non_finite_number() {
+    let app = app().await;
+    let legit = [
+        ".reason",
+        ".detail",
+        ".trajectory",
+        ".fixed_point",
+        ".max_modulus",
+        ".summary",
+        ".load_height",
+        ".load_velocity",
+        ".tie_distance",
+        ".pole",
+        ".feasible_diameter_mm",
+        ".peak_load_force",
+        ".rigid_peak_load_force",
+        ".residual",
+    ];
+    let jobs = [
+        (
+            "/v1/simulations",
+            r#"{"strides": 30, "sample_hz": 100, "model": {"suspension_stiffness": 0}}"#,
+        ),
+        (
+            "/v1/simulations",
+            r#"{"strides": 30, "model": {"load_mass": 0, "body_mass": 85, "preset": "ch4-energetics"}}"#,
+        ),
+        (
+            "/v1/simulations",
+            r#"{"strides": 30, "model": {"preset": "ch5-stability", "hip_torque": {"law": "constant", "torque": -400}}}"#,
+        ),
+        (
+            "/v1/fixed-points",
+            r#"{"model": {"suspension_stiffness": 5000}}"#,
+        ),
+        (
+            "/v1/fixed-points",
+            r#"{"model": {"preset": "ch5-stability", "hip_torque": {"law": "constant", "torque": -400}}}"#,
+        ),
+        (
+            "/v1/continuations",
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 3500, "stop": 5000}, "step": 100}"#,
+        ),
+        (
+            "/v1/sweeps",
+            r#"{"parameter": "hip_torque.gain", "values": [-3000, 0, 1100, 5000], "mode": "orbit"}"#,
+        ),
+        (
+            "/v1/basins",
+            r#"{"x": {"field": "speed", "range": {"start": 0.5, "stop": 8}}, "y": {"field": "angle_deg", "range": {"start": -40, "stop": 60}}, "resolution": [6, 6], "strides": 40}"#,
+        ),
+        (
+            "/v1/pole-designs",
+            r#"{"species": "mao_zhu", "pole": {"outer_diameter_mm": 80, "length": 1.0}}"#,
+        ),
+    ];
+    for (route, body) in jobs {
+        let j = call(&app, waiting(route, body)).await.json();
+        assert_eq!(j["status"], "succeeded", "{route} {body}: {j}");
+        assert_all_finite(&j["result"], "result", &legit);
+    }
+}

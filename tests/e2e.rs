@@ -182,3 +182,53 @@ fn the_health_subcommand_checks_a_running_server() {
         .unwrap();
     assert!(!bad.status.success());
 }
+
+/// A client that sends its headers (or body) a byte at a time is cut off.
+#[test]
+fn slow_headers_and_bodies_are_cut_off_within_30_s() {
+    use std::io::{Read, Write};
+    let app = spawn_app(&[]);
+    // headers, one byte a second, never finished
+    let t = Instant::now();
+    let mut s = std::net::TcpStream::connect(app.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(900)))
+        .unwrap();
+    let head = b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa";
+    let mut closed = false;
+    for b in head.iter().cycle().take(40) {
+        if s.write_all(&[*b]).is_err() {
+            closed = true;
+            break;
+        }
+        let mut buf = [0u8; 64];
+        if let Ok(0) = s.read(&mut buf) {
+            closed = true;
+            break;
+        }
+    }
+    assert!(closed, "the server kept a slow-header connection open");
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+
+    // a body announced but sent a byte a second: 408 within 30 s
+    let t = Instant::now();
+    let mut s = std::net::TcpStream::connect(app.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(900)))
+        .unwrap();
+    s.write_all(b"POST /v1/simulations HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 1000\r\n\r\n").unwrap();
+    let mut got = Vec::new();
+    for _ in 0..40 {
+        let _ = s.write_all(b" ");
+        let mut buf = [0u8; 512];
+        match s.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => {
+                got.extend_from_slice(&buf[..n]);
+                break;
+            }
+            Err(_) => {}
+        }
+    }
+    let text = String::from_utf8_lossy(&got);
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+}

@@ -55,6 +55,9 @@ pub enum ApiError {
     /// 409.
     #[error("{0}")]
     Conflict(String),
+    /// 408: the body did not arrive in time.
+    #[error("request body too slow")]
+    BodyTimeout,
     /// 413.
     #[error("request body too large")]
     TooLarge,
@@ -112,6 +115,11 @@ impl ApiError {
                 "too-large",
                 "Request body too large",
             ),
+            ApiError::BodyTimeout => (
+                StatusCode::REQUEST_TIMEOUT,
+                "body-timeout",
+                "Request body too slow",
+            ),
             ApiError::UnsupportedMediaType(_) => (
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
                 "unsupported-media-type",
@@ -149,6 +157,13 @@ impl ApiError {
             }
             ApiError::MethodNotAllowed => ("this route does not take that method".into(), vec![]),
             ApiError::TooLarge => ("the request body is over the server's limit".into(), vec![]),
+            ApiError::BodyTimeout => (
+                format!(
+                    "the request body did not arrive within {} s",
+                    BODY_READ_TIMEOUT.as_secs()
+                ),
+                vec![],
+            ),
             ApiError::QueueFull => (
                 "the job queue is full; retry after the number of seconds in Retry-After".into(),
                 vec![],
@@ -205,6 +220,9 @@ impl From<SubmitError> for ApiError {
     }
 }
 
+/// Longest a client may take to send a request body.
+pub const BODY_READ_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
+
 /// A JSON body, rejected as problem+json: 415 without a JSON content type, 413
 /// over the limit, 400 for malformed JSON (nesting over 128 levels included), 422
 /// for a wrong type or an unknown field, naming the field.
@@ -232,9 +250,13 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
                 "send the body as application/json".into(),
             ));
         }
+        let read = tokio::time::timeout(
+            BODY_READ_TIMEOUT,
+            axum::body::Bytes::from_request(req, state),
+        );
         let bytes =
-            axum::body::Bytes::from_request(req, state)
-                .await
+            read.await
+                .map_err(|_| ApiError::BodyTimeout)?
                 .map_err(|e: BytesRejection| {
                     if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
                         ApiError::TooLarge

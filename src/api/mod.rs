@@ -8,6 +8,7 @@ pub mod exec;
 pub mod model_dto;
 pub mod pole_exec;
 pub mod routes;
+pub mod server;
 pub mod sweep_exec;
 pub mod types;
 
