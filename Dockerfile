@@ -23,6 +23,8 @@ RUN useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin bian
 COPY --from=builder /src/target/release/biandan /usr/local/bin/biandan
 USER 10001
 VOLUME ["/data"]
+# A non-loopback address needs API keys: run with -e BIANDAN_API_KEYS=key1,key2
+# (or -e BIANDAN_ALLOW_UNAUTHENTICATED=true behind a trusted proxy).
 ENV BIANDAN_LISTEN=0.0.0.0:8080 \
     BIANDAN_DATA_DIR=/data \
     RUST_LOG=info

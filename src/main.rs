@@ -78,6 +78,17 @@ struct ServeArgs {
         value_delimiter = ','
     )]
     cors_origins: Vec<String>,
+    /// An API key clients must send (repeat for several); none: no authentication.
+    #[arg(
+        long = "api-key",
+        env = "BIANDAN_API_KEYS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    api_keys: Vec<String>,
+    /// Serve a non-loopback address without API keys (off: refuse to start).
+    #[arg(long, env = "BIANDAN_ALLOW_UNAUTHENTICATED")]
+    allow_unauthenticated: bool,
     /// Log format.
     #[arg(long, env = "BIANDAN_LOG_FORMAT", value_enum, default_value = "human")]
     log_format: LogFormat,
@@ -148,6 +159,18 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     if workers == 0 || workers > 1024 {
         bail!("--workers must be in [1, 1024], got {workers}");
     }
+    let keys: Vec<String> = args
+        .api_keys
+        .iter()
+        .map(|k| k.trim().to_string())
+        .filter(|k| !k.is_empty())
+        .collect();
+    if !args.listen.ip().is_loopback() && keys.is_empty() && !args.allow_unauthenticated {
+        bail!(
+            "--listen {} is not a loopback address: set --api-key (BIANDAN_API_KEYS), or --allow-unauthenticated behind a trusted proxy",
+            args.listen
+        );
+    }
     if args.queue_capacity == 0 {
         bail!("--queue-capacity must be at least 1");
     }
@@ -161,6 +184,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
     let http = HttpSettings {
         body_limit: args.body_limit,
         cors_origins: args.cors_origins.clone(),
+        api_keys: keys,
         ..HttpSettings::default()
     };
     let rt = tokio::runtime::Builder::new_multi_thread()

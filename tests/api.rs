@@ -1197,3 +1197,46 @@ async fn no_result_of_any_job_kind_contains_a_non_finite_number() {
         assert_all_finite(&j["result"], "result", &legit);
     }
 }
+
+#[tokio::test]
+async fn api_keys_guard_the_v1_routes_when_set() {
+    let http = HttpSettings {
+        api_keys: vec!["s3cret".into(), "other".into()],
+        ..HttpSettings::default()
+    };
+    let app = app_with(
+        Settings {
+            workers: 1,
+            ..Settings::default()
+        },
+        http,
+    )
+    .await
+    .0;
+    let out = call(&app, get("/v1/presets")).await;
+    assert_eq!(out.status, StatusCode::UNAUTHORIZED);
+    assert!(out.is_problem());
+    assert_eq!(out.headers.get(header::WWW_AUTHENTICATE).unwrap(), "Bearer");
+    let wrong = Request::get("/v1/presets")
+        .header(header::AUTHORIZATION, "Bearer s3cre")
+        .body(Body::empty())
+        .unwrap();
+    assert_eq!(call(&app, wrong).await.status, StatusCode::UNAUTHORIZED);
+    let bearer = Request::get("/v1/presets")
+        .header(header::AUTHORIZATION, "Bearer s3cret")
+        .body(Body::empty())
+        .unwrap();
+    assert_eq!(call(&app, bearer).await.status, StatusCode::OK);
+    let x = Request::get("/v1/species")
+        .header("x-api-key", "other")
+        .body(Body::empty())
+        .unwrap();
+    assert_eq!(call(&app, x).await.status, StatusCode::OK);
+    // health, the spec and the page stay open
+    assert_eq!(call(&app, get("/healthz")).await.status, StatusCode::OK);
+    assert_eq!(
+        call(&app, get("/openapi.json")).await.status,
+        StatusCode::OK
+    );
+    assert_eq!(call(&app, get("/")).await.status, StatusCode::OK);
+}

@@ -46,6 +46,9 @@ pub enum ApiError {
     /// 400: the body or a parameter is malformed.
     #[error("{0}")]
     BadRequest(String, Vec<FieldError>),
+    /// 401: an API key is required.
+    #[error("unauthorized")]
+    Unauthorized,
     /// 404.
     #[error("{0}")]
     NotFound(String),
@@ -104,6 +107,7 @@ impl ApiError {
                 (StatusCode::BAD_REQUEST, "bad-request", "Malformed request")
             }
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not-found", "Not found"),
+            ApiError::Unauthorized => (StatusCode::UNAUTHORIZED, "unauthorized", "Unauthorized"),
             ApiError::MethodNotAllowed => (
                 StatusCode::METHOD_NOT_ALLOWED,
                 "method-not-allowed",
@@ -156,6 +160,10 @@ impl ApiError {
                 (d.clone(), vec![])
             }
             ApiError::MethodNotAllowed => ("this route does not take that method".into(), vec![]),
+            ApiError::Unauthorized => (
+                "send an API key as `Authorization: Bearer KEY` or `X-API-Key: KEY`".into(),
+                vec![],
+            ),
             ApiError::TooLarge => ("the request body is over the server's limit".into(), vec![]),
             ApiError::BodyTimeout => (
                 format!(
@@ -196,6 +204,10 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
+        if matches!(self, ApiError::Unauthorized) {
+            resp.headers_mut()
+                .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+        }
         if matches!(self, ApiError::QueueFull | ApiError::ShuttingDown) {
             resp.headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from_static("5"));

@@ -46,6 +46,9 @@ pub struct HttpSettings {
     pub request_timeout: Duration,
     /// Origins allowed by CORS; empty: CORS off.
     pub cors_origins: Vec<String>,
+    /// API keys; empty: no authentication. When set, every `/v1/` route needs
+    /// `Authorization: Bearer KEY` or `X-API-Key: KEY`.
+    pub api_keys: Vec<String>,
 }
 
 impl Default for HttpSettings {
@@ -54,7 +57,39 @@ impl Default for HttpSettings {
             body_limit: 1 << 20,
             request_timeout: Duration::from_secs(75),
             cors_origins: vec![],
+            api_keys: vec![],
         }
+    }
+}
+
+/// Constant-time comparison (no early exit on the first differing byte).
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+async fn require_key(
+    axum::extract::State(keys): axum::extract::State<Arc<Vec<String>>>,
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    if !req.uri().path().starts_with("/v1/") {
+        return next.run(req).await;
+    }
+    let h = req.headers();
+    let given = h
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .or_else(|| h.get("x-api-key").and_then(|v| v.to_str().ok()));
+    match given {
+        Some(k)
+            if keys
+                .iter()
+                .any(|key| same(key.as_bytes(), k.trim().as_bytes())) =>
+        {
+            next.run(req).await
+        }
+        _ => error::ApiError::Unauthorized.into_response(),
     }
 }
 
@@ -130,14 +165,24 @@ pub fn app(state: AppState, http: &HttpSettings) -> Router {
             "/openapi.json",
             get(move || {
                 let s = spec_json.clone();
-                async move { ([(header::CONTENT_TYPE, "application/json")], s.as_str().to_owned()) }
+                async move {
+                    (
+                        [(header::CONTENT_TYPE, "application/json")],
+                        s.as_str().to_owned(),
+                    )
+                }
             }),
         )
         .route("/", get(index))
         .merge(swagger)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
-        .with_state(state)
+        .with_state(state);
+    if !http.api_keys.is_empty() {
+        let keys = Arc::new(http.api_keys.clone());
+        router = router.layer(axum::middleware::from_fn_with_state(keys, require_key));
+    }
+    let mut router = router
         .layer(DefaultBodyLimit::max(http.body_limit))
         .layer(CompressionLayer::new().gzip(true))
         .layer(TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, http.request_timeout))

@@ -80,6 +80,7 @@ async fn submit(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -113,6 +114,7 @@ pub async fn post_simulation(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -145,6 +147,7 @@ pub async fn post_fixed_point(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -179,6 +182,7 @@ pub async fn post_continuation(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -212,6 +216,7 @@ pub async fn post_pole_design(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -245,6 +250,7 @@ pub async fn post_sweep(
         (status = 202, description = "Queued (or still running)", body = JobDto,
             headers(("Location" = String, description = "/v1/jobs/{id}"))),
         (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -288,6 +294,7 @@ fn text(content_type: &'static str, body: String) -> Response {
     params(("id" = String, Path, description = "Job id (UUID)")),
     responses(
         (status = 200, description = "CSV", content_type = "text/csv", body = String),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Not succeeded, or no CSV for this kind", body = Problem, content_type = "application/problem+json"),
     )
@@ -328,6 +335,7 @@ pub struct PlotQuery {
     responses(
         (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
         (status = 400, description = "Unknown metric", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Not succeeded, or no plot for this kind", body = Problem, content_type = "application/problem+json"),
     )
@@ -358,6 +366,7 @@ pub async fn get_plot_svg(
     params(("id" = String, Path, description = "Job id (UUID)")),
     responses(
         (status = 200, description = "The job (or its CSV with `Accept: text/csv`)", body = JobDto),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "CSV asked of an unfinished job", body = Problem, content_type = "application/problem+json"),
     )
@@ -399,6 +408,7 @@ pub async fn get_job(
     responses(
         (status = 200, description = "Cancelled", body = JobDto),
         (status = 202, description = "Cancellation requested; still running", body = JobDto),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
     )
@@ -463,6 +473,7 @@ pub struct ListQuery {
     params(ListQuery),
     responses(
         (status = 200, description = "A page of jobs", body = JobPage),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 400, description = "Bad filter or cursor", body = Problem, content_type = "application/problem+json"),
     )
 )]
