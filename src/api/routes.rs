@@ -64,209 +64,96 @@ async fn submit(
     Ok(resp)
 }
 
-/// Simulate strides of the model.
-///
-/// Validates the request (422 naming the field), queues a simulation job and
-/// answers 202 with `Location`. With `Prefer: wait=N` (N ≤ 60) waits and answers
-/// 201 with the finished job, or 202 when N runs out.
-#[utoipa::path(
-    post,
-    path = "/v1/simulations",
-    tag = "jobs",
-    request_body = SimulationRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60) for the result")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_simulation(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<SimulationRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::Simulation, body, &headers).await
+/// A job POST route: validate, enqueue, answer 202 (or 201 after `Prefer: wait`).
+/// One definition for all six kinds, so their contract and documented error
+/// responses cannot drift apart.
+macro_rules! job_route {
+    ($($doc:literal),*; $name:ident, $path:literal, $req:ident, $kind:expr) => {
+        $(#[doc = $doc])*
+        #[utoipa::path(
+            post,
+            path = $path,
+            tag = "jobs",
+            request_body = $req,
+            params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60) for the result")),
+            responses(
+                (status = 201, description = "Finished within the wait", body = JobDto),
+                (status = 202, description = "Queued (or still running)", body = JobDto,
+                    headers(("Location" = String, description = "/v1/jobs/{id}"))),
+                (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
+                (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+                (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
+                (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+                (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
+                (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+                (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
+                    headers(("Retry-After" = u32, description = "seconds"))),
+            )
+        )]
+        pub async fn $name(
+            State(state): State<AppState>,
+            headers: HeaderMap,
+            ApiJson(req): ApiJson<$req>,
+        ) -> Result<Response, ApiError> {
+            let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
+            submit(&state, $kind, body, &headers).await
+        }
+    };
 }
 
-/// Find a periodic gait and its stability.
-///
-/// Iterates the return map to settle, detects the period (≤ 16), refines by a
-/// damped least-squares Newton, and returns the multipliers. Same answers as
-/// `POST /v1/simulations` (202/201, `Prefer: wait`).
-#[utoipa::path(
-    post,
-    path = "/v1/fixed-points",
-    tag = "jobs",
-    request_body = FixedPointRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_fixed_point(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<FixedPointRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::FixedPoint, body, &headers).await
-}
+job_route!(
+    "Simulate strides of the model.",
+    "",
+    "Validates the request (422 naming the field), queues a simulation job and",
+    "answers 202 with `Location`. With `Prefer: wait=N` (N ≤ 60) waits and answers",
+    "201 with the finished job, or 202 when N runs out.";
+    post_simulation, "/v1/simulations", SimulationRequest, JobKind::Simulation
+);
 
-/// Follow branches of periodic gaits over a model parameter, through folds.
-///
-/// Pseudo-arclength continuation; folds and period doublings are marked; every
-/// scanned value without a gait is reported with its reason.
-#[utoipa::path(
-    post,
-    path = "/v1/continuations",
-    tag = "jobs",
-    request_body = ContinuationRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_continuation(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<ContinuationRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::Continuation, body, &headers).await
-}
+job_route!(
+    "Find a periodic gait and its stability.",
+    "",
+    "Iterates the return map to settle, detects the period (≤ 16), refines by a",
+    "damped least-squares Newton, and returns the multipliers. Same answers as",
+    "`POST /v1/simulations` (202/201, `Prefer: wait`).";
+    post_fixed_point, "/v1/fixed-points", FixedPointRequest, JobKind::FixedPoint
+);
 
-/// Recommend bamboo poles for a load and a carrier, and judge the pole in hand.
-///
-/// The region of diameters and lengths whose stiffness keeps the model's peak
-/// shoulder force under the cap (K ≤ K_max) while the sag stays under half the
-/// carrier's height (K ≥ K_min), the pole light and strong enough (thesis
-/// chapter 7). K_max comes from the model (cached) unless given.
-#[utoipa::path(
-    post,
-    path = "/v1/pole-designs",
-    tag = "jobs",
-    request_body = PoleDesignRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_pole_design(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<PoleDesignRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::PoleDesign, body, &headers).await
-}
+job_route!(
+    "Follow branches of periodic gaits over a model parameter, through folds.",
+    "",
+    "Pseudo-arclength continuation; folds and period doublings are marked; every",
+    "scanned value without a gait is reported with its reason.";
+    post_continuation, "/v1/continuations", ContinuationRequest, JobKind::Continuation
+);
 
-/// Metrics over a 1-D or 2-D parameter grid.
-///
-/// Any model field (or `initial.speed`, `initial.angle_deg`); `simulate` mode
-/// measures after transients, `orbit` mode on the periodic orbit. Each point
-/// has its own outcome; one failed point never fails the job.
-#[utoipa::path(
-    post,
-    path = "/v1/sweeps",
-    tag = "jobs",
-    request_body = SweepRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_sweep(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<SweepRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::Sweep, body, &headers).await
-}
+job_route!(
+    "Recommend bamboo poles for a load and a carrier, and judge the pole in hand.",
+    "",
+    "The region of diameters and lengths whose stiffness keeps the model's peak",
+    "shoulder force under the cap (K ≤ K_max) while the sag stays under half the",
+    "carrier's height (K ≥ K_min), the pole light and strong enough (thesis",
+    "chapter 7). K_max comes from the model (cached) unless given.";
+    post_pole_design, "/v1/pole-designs", PoleDesignRequest, JobKind::PoleDesign
+);
 
-/// Basin of attraction on a 2-D grid of touchdown states.
-///
-/// Each cell is iterated until it settles, falls, or `strides` run out;
-/// attractors are found by clustering settled end points. Labels: attractor
-/// index, -1 fell, -2 undecided.
-#[utoipa::path(
-    post,
-    path = "/v1/basins",
-    tag = "jobs",
-    request_body = BasinRequest,
-    params(("Prefer" = Option<String>, Header, description = "`wait=N`: wait up to N seconds (≤ 60)")),
-    responses(
-        (status = 201, description = "Finished within the wait", body = JobDto),
-        (status = 202, description = "Queued (or still running)", body = JobDto,
-            headers(("Location" = String, description = "/v1/jobs/{id}"))),
-        (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
-            headers(("Retry-After" = u32, description = "seconds"))),
-    )
-)]
-pub async fn post_basin(
-    State(state): State<AppState>,
-    headers: HeaderMap,
-    ApiJson(req): ApiJson<BasinRequest>,
-) -> Result<Response, ApiError> {
-    let body = serde_json::to_value(&req).map_err(|e| ApiError::Internal(e.to_string()))?;
-    submit(&state, JobKind::Basin, body, &headers).await
-}
+job_route!(
+    "Metrics over a 1-D or 2-D parameter grid.",
+    "",
+    "Any model field (or `initial.speed`, `initial.angle_deg`); `simulate` mode",
+    "measures after transients, `orbit` mode on the periodic orbit. Each point",
+    "has its own outcome; one failed point never fails the job.";
+    post_sweep, "/v1/sweeps", SweepRequest, JobKind::Sweep
+);
+
+job_route!(
+    "Basin of attraction on a 2-D grid of touchdown states.",
+    "",
+    "Each cell is iterated until it settles, falls, or `strides` run out;",
+    "attractors are found by clustering settled end points. Labels: attractor",
+    "index, -1 fell, -2 undecided.";
+    post_basin, "/v1/basins", BasinRequest, JobKind::Basin
+);
 
 /// Pole materials: Kao Zhu and Mao Zhu bamboo, PVC.
 #[utoipa::path(get, path = "/v1/species", tag = "reference", responses((status = 200, body = Vec<SpeciesDto>)))]
