@@ -89,6 +89,16 @@ struct ServeArgs {
     /// Serve a non-loopback address without API keys (off: refuse to start).
     #[arg(long, env = "BIANDAN_ALLOW_UNAUTHENTICATED")]
     allow_unauthenticated: bool,
+    /// Requests per second per client on /v1/ (burst twice that); unset: no limit.
+    #[arg(long, env = "BIANDAN_RATE_LIMIT")]
+    rate_limit: Option<f64>,
+    /// A reverse proxy whose X-Forwarded-For names the client (repeat for several).
+    #[arg(
+        long = "trusted-proxy",
+        env = "BIANDAN_TRUSTED_PROXIES",
+        value_delimiter = ','
+    )]
+    trusted_proxies: Vec<std::net::IpAddr>,
     /// Log format.
     #[arg(long, env = "BIANDAN_LOG_FORMAT", value_enum, default_value = "human")]
     log_format: LogFormat,
@@ -102,35 +112,10 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Serve(args)) => serve(args),
-        Some(Command::Health { url }) => health(&url),
+        Some(Command::Health { url }) => {
+            api::server::check_health(&url).map_err(anyhow::Error::msg)
+        }
         None => serve(cli.serve),
-    }
-}
-
-fn health(url: &str) -> anyhow::Result<()> {
-    use std::io::{Read, Write};
-    let rest = url
-        .strip_prefix("http://")
-        .context("--url must start with http://")?;
-    let (host, path) = rest
-        .split_once('/')
-        .map(|(h, p)| (h, format!("/{p}")))
-        .unwrap_or((rest, "/".into()));
-    let addr: SocketAddr = host
-        .parse()
-        .with_context(|| format!("--url host must be ip:port, got {host}"))?;
-    let mut s = std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(2))?;
-    s.set_read_timeout(Some(Duration::from_secs(2)))?;
-    write!(
-        s,
-        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
-    )?;
-    let mut buf = String::new();
-    s.read_to_string(&mut buf)?;
-    if buf.starts_with("HTTP/1.1 200") {
-        Ok(())
-    } else {
-        bail!("unhealthy: {}", buf.lines().next().unwrap_or(""))
     }
 }
 
@@ -171,6 +156,9 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             args.listen
         );
     }
+    if args.rate_limit.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
+        bail!("--rate-limit must be a positive number of requests per second");
+    }
     if args.queue_capacity == 0 {
         bail!("--queue-capacity must be at least 1");
     }
@@ -185,6 +173,8 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         body_limit: args.body_limit,
         cors_origins: args.cors_origins.clone(),
         api_keys: keys,
+        rate_limit: args.rate_limit,
+        trusted_proxies: args.trusted_proxies.clone(),
         ..HttpSettings::default()
     };
     let rt = tokio::runtime::Builder::new_multi_thread()

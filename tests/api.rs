@@ -1240,3 +1240,98 @@ async fn api_keys_guard_the_v1_routes_when_set() {
     );
     assert_eq!(call(&app, get("/")).await.status, StatusCode::OK);
 }
+
+fn from_peer(path: &str, ip: [u8; 4], fwd: Option<&str>) -> Request<Body> {
+    let mut r = Request::get(path);
+    if let Some(f) = fwd {
+        r = r.header("x-forwarded-for", f);
+    }
+    let mut req = r.body(Body::empty()).unwrap();
+    req.extensions_mut()
+        .insert(axum::extract::ConnectInfo(std::net::SocketAddr::from((
+            ip, 4000,
+        ))));
+    req
+}
+
+#[tokio::test]
+async fn the_rate_limit_is_per_client_and_answers_429_with_retry_after() {
+    let http = HttpSettings {
+        rate_limit: Some(2.0),
+        trusted_proxies: vec!["10.0.0.9".parse().unwrap()],
+        ..HttpSettings::default()
+    };
+    let app = app_with(
+        Settings {
+            workers: 1,
+            ..Settings::default()
+        },
+        http,
+    )
+    .await
+    .0;
+    // burst of 4 for client A, then 429
+    for _ in 0..4 {
+        assert_eq!(
+            call(&app, from_peer("/v1/presets", [127, 0, 0, 2], None))
+                .await
+                .status,
+            StatusCode::OK
+        );
+    }
+    let out = call(&app, from_peer("/v1/presets", [127, 0, 0, 2], None)).await;
+    assert_eq!(out.status, StatusCode::TOO_MANY_REQUESTS);
+    assert!(out.is_problem());
+    assert!(out.headers.get(header::RETRY_AFTER).is_some());
+    // another client is not affected; health is never limited
+    assert_eq!(
+        call(&app, from_peer("/v1/presets", [127, 0, 0, 3], None))
+            .await
+            .status,
+        StatusCode::OK
+    );
+    assert_eq!(
+        call(&app, from_peer("/healthz", [127, 0, 0, 2], None))
+            .await
+            .status,
+        StatusCode::OK
+    );
+    // X-Forwarded-For counts only from the trusted proxy
+    for _ in 0..4 {
+        assert_eq!(
+            call(
+                &app,
+                from_peer("/v1/presets", [10, 0, 0, 9], Some("127.0.0.2"))
+            )
+            .await
+            .status,
+            StatusCode::TOO_MANY_REQUESTS
+        );
+    }
+    assert_eq!(
+        call(
+            &app,
+            from_peer("/v1/presets", [10, 0, 0, 9], Some("127.0.0.77"))
+        )
+        .await
+        .status,
+        StatusCode::OK
+    );
+    // an untrusted peer cannot pose as someone else
+    for _ in 0..4 {
+        let _ = call(
+            &app,
+            from_peer("/v1/presets", [127, 0, 0, 5], Some("127.0.0.99")),
+        )
+        .await;
+    }
+    assert_eq!(
+        call(
+            &app,
+            from_peer("/v1/presets", [127, 0, 0, 5], Some("127.0.0.100"))
+        )
+        .await
+        .status,
+        StatusCode::TOO_MANY_REQUESTS
+    );
+}

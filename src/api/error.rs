@@ -67,6 +67,9 @@ pub enum ApiError {
     /// 415.
     #[error("{0}")]
     UnsupportedMediaType(String),
+    /// 429 with Retry-After: this client sent too many requests.
+    #[error("too many requests")]
+    TooManyRequests,
     /// 503 with Retry-After: the queue is full.
     #[error("queue full")]
     QueueFull,
@@ -129,6 +132,11 @@ impl ApiError {
                 "unsupported-media-type",
                 "Unsupported media type",
             ),
+            ApiError::TooManyRequests => (
+                StatusCode::TOO_MANY_REQUESTS,
+                "rate-limited",
+                "Too many requests",
+            ),
             ApiError::QueueFull => (StatusCode::SERVICE_UNAVAILABLE, "queue-full", "Queue full"),
             ApiError::ShuttingDown => (
                 StatusCode::SERVICE_UNAVAILABLE,
@@ -177,6 +185,10 @@ impl ApiError {
                 vec![],
             ),
             ApiError::ShuttingDown => ("the server is shutting down; retry shortly".into(), vec![]),
+            ApiError::TooManyRequests => (
+                "this client sent too many requests; retry after the seconds in Retry-After".into(),
+                vec![],
+            ),
             ApiError::Internal(_) => (
                 "the server could not complete the request; the error was logged".into(),
                 vec![],
@@ -208,7 +220,10 @@ impl IntoResponse for ApiError {
             resp.headers_mut()
                 .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
         }
-        if matches!(self, ApiError::QueueFull | ApiError::ShuttingDown) {
+        if matches!(
+            self,
+            ApiError::QueueFull | ApiError::ShuttingDown | ApiError::TooManyRequests
+        ) {
             resp.headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
         }

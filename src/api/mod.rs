@@ -5,6 +5,7 @@ pub mod basin_exec;
 pub mod downloads;
 pub mod error;
 pub mod exec;
+pub mod limit;
 pub mod model_dto;
 pub mod pole_exec;
 pub mod routes;
@@ -49,6 +50,10 @@ pub struct HttpSettings {
     /// API keys; empty: no authentication. When set, every `/v1/` route needs
     /// `Authorization: Bearer KEY` or `X-API-Key: KEY`.
     pub api_keys: Vec<String>,
+    /// Requests per second per client on `/v1/` (burst twice that); `None`: no limit.
+    pub rate_limit: Option<f64>,
+    /// Proxies whose `X-Forwarded-For` names the client for the rate limit.
+    pub trusted_proxies: Vec<std::net::IpAddr>,
 }
 
 impl Default for HttpSettings {
@@ -58,6 +63,8 @@ impl Default for HttpSettings {
             request_timeout: Duration::from_secs(75),
             cors_origins: vec![],
             api_keys: vec![],
+            rate_limit: None,
+            trusted_proxies: vec![],
         }
     }
 }
@@ -181,6 +188,10 @@ pub fn app(state: AppState, http: &HttpSettings) -> Router {
     if !http.api_keys.is_empty() {
         let keys = Arc::new(http.api_keys.clone());
         router = router.layer(axum::middleware::from_fn_with_state(keys, require_key));
+    }
+    if let Some(rps) = http.rate_limit {
+        let l = Arc::new(limit::Limiter::new(rps, http.trusted_proxies.clone()));
+        router = router.layer(axum::middleware::from_fn_with_state(l, limit::rate_limit));
     }
     let mut router = router
         .layer(DefaultBodyLimit::max(http.body_limit))

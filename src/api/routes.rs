@@ -86,6 +86,8 @@ macro_rules! job_route {
                 (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
                 (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
                 (status = 422, description = "Invalid field", body = Problem, content_type = "application/problem+json"),
+                (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+                    headers(("Retry-After" = u32, description = "seconds"))),
                 (status = 503, description = "Queue full or shutting down", body = Problem, content_type = "application/problem+json",
                     headers(("Retry-After" = u32, description = "seconds"))),
             )
