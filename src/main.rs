@@ -25,7 +25,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Serve the API (the default).
-    Serve(ServeArgs),
+    Serve(Box<ServeArgs>),
     /// Print the OpenAPI document (JSON) that the server serves.
     Spec,
     /// Check a running server's /healthz (exit 0 when healthy); for container health checks.
@@ -111,7 +111,7 @@ fn main() -> anyhow::Result<()> {
             print!("{}", api::openapi_json());
             Ok(())
         }
-        Some(Command::Serve(args)) => serve(args),
+        Some(Command::Serve(args)) => serve(*args),
         Some(Command::Health { url }) => {
             api::server::check_health(&url).map_err(anyhow::Error::msg)
         }
