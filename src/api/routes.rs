@@ -158,7 +158,17 @@ job_route!(
 );
 
 /// Pole materials: Kao Zhu and Mao Zhu bamboo, PVC.
-#[utoipa::path(get, path = "/v1/species", tag = "reference", responses((status = 200, body = Vec<SpeciesDto>)))]
+#[utoipa::path(
+    get,
+    path = "/v1/species",
+    tag = "reference",
+    responses(
+        (status = 200, body = Vec<SpeciesDto>),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
 pub async fn list_species() -> Json<Vec<SpeciesDto>> {
     Json(super::pole_exec::catalogue())
 }
@@ -411,7 +421,17 @@ pub async fn list_jobs(
 }
 
 /// The parameter presets (the thesis's tables).
-#[utoipa::path(get, path = "/v1/presets", tag = "reference", responses((status = 200, body = Vec<PresetDto>)))]
+#[utoipa::path(
+    get,
+    path = "/v1/presets",
+    tag = "reference",
+    responses(
+        (status = 200, body = Vec<PresetDto>),
+        (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+    )
+)]
 pub async fn list_presets() -> Json<Vec<PresetDto>> {
     Json(
         Preset::ALL
