@@ -2,10 +2,11 @@
 
 use super::error::ApiError;
 use super::exec::CtxProgress;
-use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
+use super::exec::{analysis_failure, common_model};
+use super::model_dto::{ModelDto, TouchdownDto};
 use super::types::*;
 use crate::analysis::basin::{basin, BasinOptions, Field};
-use crate::analysis::{AnalysisError, ReturnMap};
+use crate::analysis::ReturnMap;
 use crate::jobs::{JobContext, JobFailure};
 use crate::model::{Params, SimOptions, Touchdown};
 
@@ -46,10 +47,7 @@ fn axis(name: &str, a: &BasinAxisDto, n: u32, single: bool) -> Result<(Field, Ve
 }
 
 pub fn plan_basin(req: &BasinRequest) -> Result<BasinPlan, ApiError> {
-    let model = req.model.clone().unwrap_or_default();
-    let params = model.to_params().map_err(|e| ApiError::param("model", e))?;
-    let initial: InitialDto = req.initial.clone().unwrap_or_default();
-    let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
+    let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     let [nx, ny] = req.resolution;
     for (i, n) in [nx, ny].iter().enumerate() {
         if !(2..=500).contains(n) {
@@ -109,13 +107,7 @@ pub fn run_basin(plan: &BasinPlan, ctx: &JobContext) -> Result<BasinResult, JobF
                 &map, &z, plan.x.0, &plan.x.1, plan.y.0, &plan.y.1, &plan.opts, &progress,
             )
         })
-        .map_err(|e| match e {
-            AnalysisError::Stopped => ctx.interrupted().unwrap_or(JobFailure::Cancelled),
-            AnalysisError::Param(p) => JobFailure::Failed {
-                title: "Invalid parameter".into(),
-                detail: p.to_string(),
-            },
-        })?;
+        .map_err(|e| analysis_failure(e, ctx))?;
     let single = plan.params.single_mass();
     Ok(BasinResult {
         attractors: b

@@ -43,10 +43,7 @@ pub struct SimulationPlan {
 
 /// Validates a simulation request and fills in its defaults.
 pub fn plan_simulation(req: &SimulationRequest) -> Result<SimulationPlan, ApiError> {
-    let model = req.model.clone().unwrap_or_default();
-    let params = model.to_params().map_err(|e| ApiError::param("model", e))?;
-    let initial = req.initial.clone().unwrap_or_default();
-    let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
+    let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     let strides = req.strides.unwrap_or(20);
     if strides == 0 || strides > limits::MAX_STRIDES {
         return Err(ApiError::field(
@@ -187,7 +184,7 @@ impl Progress for CtxProgress<'_> {
     }
 }
 
-fn analysis_failure(e: AnalysisError, ctx: &JobContext) -> JobFailure {
+pub(crate) fn analysis_failure(e: AnalysisError, ctx: &JobContext) -> JobFailure {
     match e {
         AnalysisError::Stopped => ctx.interrupted().unwrap_or(JobFailure::Cancelled),
         AnalysisError::Param(p) => JobFailure::Failed {
@@ -197,7 +194,7 @@ fn analysis_failure(e: AnalysisError, ctx: &JobContext) -> JobFailure {
     }
 }
 
-fn common_model(
+pub(crate) fn common_model(
     model: &Option<ModelDto>,
     initial: &Option<InitialDto>,
 ) -> Result<(ModelDto, Params, InitialDto, Touchdown), ApiError> {

@@ -5,7 +5,7 @@ use super::exec;
 use super::model_dto::{ModelDto, PresetName};
 use super::types::*;
 use super::AppState;
-use crate::jobs::{JobKind, ListFilter};
+use crate::jobs::{JobKind, JobRecord, ListFilter};
 use crate::model::Preset;
 use axum::extract::rejection::{PathRejection, QueryRejection};
 use axum::extract::{Path, Query, State};
@@ -173,6 +173,19 @@ pub async fn list_species() -> Json<Vec<SpeciesDto>> {
     Json(super::pole_exec::catalogue())
 }
 
+/// The job named by the path, or 404.
+async fn load_job(
+    state: &AppState,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<JobRecord, ApiError> {
+    let id = parse_id(id)?;
+    state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))
+}
+
 fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
     let Path(id) = p.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
     if uuid::Uuid::parse_str(&id).is_err() {
@@ -202,12 +215,7 @@ pub async fn get_result_csv(
     State(state): State<AppState>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
-    let id = parse_id(id)?;
-    let rec = state
-        .jobs
-        .get(&id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let rec = load_job(&state, id).await?;
     Ok(text(
         "text/csv; charset=utf-8",
         super::downloads::csv(&rec)?,
@@ -275,12 +283,7 @@ pub async fn get_job(
     headers: HeaderMap,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
-    let id = parse_id(id)?;
-    let rec = state
-        .jobs
-        .get(&id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let rec = load_job(&state, id).await?;
     let wants_csv = headers
         .get(header::ACCEPT)
         .and_then(|v| v.to_str().ok())
@@ -316,12 +319,8 @@ pub async fn delete_job(
     State(state): State<AppState>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
-    let id = parse_id(id)?;
-    let rec = state
-        .jobs
-        .get(&id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
+    let rec = load_job(&state, id).await?;
+    let id = rec.id.clone();
     if matches!(
         rec.status,
         crate::jobs::JobStatus::Succeeded | crate::jobs::JobStatus::Failed

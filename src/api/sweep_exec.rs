@@ -1,11 +1,11 @@
 //! Sweep jobs.
 
 use super::error::ApiError;
+use super::exec::{analysis_failure, common_model};
 use super::exec::{check_parameter, CtxProgress};
-use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
+use super::model_dto::{ModelDto, TouchdownDto};
 use super::types::*;
 use crate::analysis::sweep::{run_sweep, Axis, Mode, PointOutcome};
-use crate::analysis::AnalysisError;
 use crate::jobs::{JobContext, JobFailure};
 use crate::model::{Params, SimOptions, Touchdown};
 
@@ -91,10 +91,7 @@ fn axis(field: &str, name: &str, p: &Params) -> Result<Axis, ApiError> {
 }
 
 pub fn plan_sweep(req: &SweepRequest) -> Result<SweepPlan, ApiError> {
-    let model = req.model.clone().unwrap_or_default();
-    let params = model.to_params().map_err(|e| ApiError::param("model", e))?;
-    let initial: InitialDto = req.initial.clone().unwrap_or_default();
-    let touchdown = initial.to_touchdown().map_err(|e| ApiError::param("", e))?;
+    let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     let a1 = axis("parameter", &req.parameter, &params)?;
     let v1 = grid("", &req.values, &req.range)?;
     let second = match &req.second {
@@ -179,13 +176,7 @@ pub fn run_sweep_job(plan: &SweepPlan, ctx: &JobContext) -> Result<SweepResult, 
                 &progress,
             )
         })
-        .map_err(|e| match e {
-            AnalysisError::Stopped => ctx.interrupted().unwrap_or(JobFailure::Cancelled),
-            AnalysisError::Param(p) => JobFailure::Failed {
-                title: "Invalid parameter".into(),
-                detail: p.to_string(),
-            },
-        })?;
+        .map_err(|e| analysis_failure(e, ctx))?;
     let mut names = vec![plan.first.0.clone()];
     let mut shape = vec![plan.first.2.len()];
     if let Some((n, _, v)) = &plan.second {
