@@ -99,6 +99,9 @@ struct ServeArgs {
         value_delimiter = ','
     )]
     trusted_proxies: Vec<std::net::IpAddr>,
+    /// Longest `Prefer: wait=N` honoured (s, 0–60).
+    #[arg(long, env = "BIANDAN_MAX_WAIT", default_value_t = 60, value_parser = clap::value_parser!(u64).range(0..=60))]
+    max_wait: u64,
     /// Log format.
     #[arg(long, env = "BIANDAN_LOG_FORMAT", value_enum, default_value = "human")]
     log_format: LogFormat,
@@ -175,6 +178,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         api_keys: keys,
         rate_limit: args.rate_limit,
         trusted_proxies: args.trusted_proxies.clone(),
+        max_wait: Duration::from_secs(args.max_wait),
         ..HttpSettings::default()
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -186,7 +190,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("cannot open the store in {}", args.data_dir.display()))?;
         let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings.clone()).await?;
-        let app = api::app(AppState { jobs: jobs.clone() }, &http);
+        let app = api::app(AppState::new(jobs.clone()), &http);
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await
             .with_context(|| format!("cannot listen on {}", args.listen))?;

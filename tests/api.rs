@@ -19,7 +19,7 @@ async fn app_with(settings: Settings, http: HttpSettings) -> (Router, JobSystem)
     let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings)
         .await
         .unwrap();
-    (api::app(AppState { jobs: jobs.clone() }, &http), jobs)
+    (api::app(AppState::new(jobs.clone()), &http), jobs)
 }
 
 async fn app() -> Router {
@@ -1334,4 +1334,78 @@ async fn the_rate_limit_is_per_client_and_answers_429_with_retry_after() {
         .status,
         StatusCode::TOO_MANY_REQUESTS
     );
+}
+
+#[tokio::test]
+async fn integral_numbers_with_a_fraction_are_integers_as_json_schema_says() {
+    let app = app().await;
+    let out = call(
+        &app,
+        post_json(
+            "/v1/simulations",
+            r#"{"strides": 3.0, "measure_strides": 2.0}"#,
+        ),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::ACCEPTED, "{}", out.json());
+    assert_eq!(out.json()["request"]["strides"], 3);
+    let out = call(&app, post_json("/v1/simulations", r#"{"strides": 2.5}"#)).await;
+    assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(out.json()["errors"][0]["field"], "strides");
+    let out = call(
+        &app,
+        post_json(
+            "/v1/basins",
+            r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},
+                "y": {"field": "angle_deg", "range": {"start": 5, "stop": 15}},
+                "resolution": [3.0, 2], "strides": 2}"#,
+        ),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::ACCEPTED, "{}", out.json());
+}
+
+#[tokio::test]
+async fn a_touchdown_angle_inside_the_open_interval_is_never_rounded_out_of_it() {
+    let app = app().await;
+    for deg in ["5e-324", "89.99999999999999"] {
+        let body = format!(r#"{{"model": {{"touchdown_angle_deg": {deg}}}, "strides": 1}}"#);
+        let out = call(&app, post_json("/v1/simulations", &body)).await;
+        assert_eq!(out.status, StatusCode::ACCEPTED, "{deg}: {}", out.json());
+    }
+    for deg in ["0", "90", "-1e-300"] {
+        let body = format!(r#"{{"model": {{"touchdown_angle_deg": {deg}}}, "strides": 1}}"#);
+        let out = call(&app, post_json("/v1/simulations", &body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{deg}");
+        assert_eq!(
+            out.json()["errors"][0]["field"],
+            "model.touchdown_angle_deg"
+        );
+    }
+}
+
+#[tokio::test]
+async fn a_cursor_is_a_positive_integer_as_its_pattern_says() {
+    let app = app().await;
+    for c in ["", "0", "01", "+5", "-3", "1e3", "9999999999999999999"] {
+        let out = call(&app, get(&format!("/v1/jobs?cursor={c}"))).await;
+        assert_eq!(out.status, StatusCode::BAD_REQUEST, "cursor {c:?}");
+    }
+    let out = call(&app, get("/v1/jobs?cursor=42")).await;
+    assert_eq!(out.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn hip_torque_laws_reject_the_other_laws_fields() {
+    let app = app().await;
+    let out = call(
+        &app,
+        post_json(
+            "/v1/simulations",
+            r#"{"model": {"hip_torque": {"law": "constant", "gain": 3}}}"#,
+        ),
+    )
+    .await;
+    assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(out.json()["errors"][0]["field"], "model.hip_torque");
 }

@@ -1,6 +1,7 @@
 //! CSV and SVG renderings of finished jobs.
 
 use super::error::ApiError;
+use super::model_dto::TouchdownDto;
 use super::types::*;
 use crate::jobs::{JobKind, JobRecord, JobStatus};
 use crate::plot::{heat_map, Chart, Series};
@@ -253,9 +254,41 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
     Ok(out)
 }
 
+/// The fixed-point fields a plot can show.
+const FIXED_POINT_FIELDS: [&str; 4] = ["speed", "angle_deg", "load_height", "load_velocity"];
+
+/// 400 unless `y` is a metric some plot can show (the schema's `PlotMetric`).
+pub fn check_metric(y: &str) -> Result<(), ApiError> {
+    if y == "max_modulus" || METRICS.contains(&y) || FIXED_POINT_FIELDS.contains(&y) {
+        Ok(())
+    } else {
+        Err(ApiError::BadRequest(
+            format!(
+                "y must be one of {}, max_modulus, {}",
+                METRICS.join(", "),
+                FIXED_POINT_FIELDS.join(", ")
+            ),
+            vec![],
+        ))
+    }
+}
+
+fn fixed_point_field(f: &TouchdownDto, y: &str) -> Option<f64> {
+    match y {
+        "speed" => Some(f.speed),
+        "angle_deg" => Some(f.angle_deg),
+        "load_height" => f.load_height,
+        "load_velocity" => f.load_velocity,
+        _ => None,
+    }
+}
+
 fn metric_of(p: &SweepPointDto, y: &str) -> Option<f64> {
     if y == "max_modulus" {
         return p.max_modulus;
+    }
+    if FIXED_POINT_FIELDS.contains(&y) {
+        return fixed_point_field(p.fixed_point.as_ref()?, y);
     }
     let s = p.summary.as_ref()?;
     serde_json::to_value(s).ok()?.get(y)?.as_f64()
@@ -268,12 +301,7 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
         JobKind::Sweep => {
             let r: SweepResult = parse(result)?;
             let y = y.unwrap_or("peak_load_force");
-            if y != "max_modulus" && !METRICS.contains(&y) {
-                return Err(ApiError::BadRequest(
-                    format!("y must be one of {} or max_modulus", METRICS.join(", ")),
-                    vec![],
-                ));
-            }
+            check_metric(y)?;
             let p0 = &r.parameters[0];
             if r.parameters.len() == 1 {
                 let x: Vec<f64> = r.points.iter().map(|p| p.values[p0]).collect();
@@ -393,6 +421,12 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
         JobKind::Continuation => {
             let r: ContinuationResult = parse(result)?;
             let y = y.unwrap_or("max_modulus");
+            check_metric(y)?;
+            if METRICS.contains(&y) {
+                return Err(ApiError::Conflict(format!(
+                    "a continuation has no {y}; plot max_modulus or a fixed-point field"
+                )));
+            }
             let colors = ["#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400"];
             let series = r
                 .branches
@@ -403,12 +437,13 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
                     x: b.points.iter().map(|p| p.value).collect(),
                     y: b.points
                         .iter()
-                        .map(|p| match y {
-                            "speed" => p.fixed_point.speed,
-                            "angle_deg" => p.fixed_point.angle_deg,
-                            "load_height" => p.fixed_point.load_height.unwrap_or(f64::NAN),
-                            "load_velocity" => p.fixed_point.load_velocity.unwrap_or(f64::NAN),
-                            _ => p.max_modulus.unwrap_or(f64::NAN),
+                        .map(|p| {
+                            if y == "max_modulus" {
+                                p.max_modulus
+                            } else {
+                                fixed_point_field(&p.fixed_point, y)
+                            }
+                            .unwrap_or(f64::NAN)
                         })
                         .collect(),
                     color: colors[i % colors.len()],

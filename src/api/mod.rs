@@ -28,6 +28,7 @@ use tower_http::request_id::{
 };
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use types::limits;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -36,6 +37,17 @@ use utoipa_axum::routes;
 #[derive(Clone)]
 pub struct AppState {
     pub jobs: JobSystem,
+    /// Longest `Prefer: wait` honoured (set from [`HttpSettings::max_wait`] by [`app`]).
+    pub max_wait: Duration,
+}
+
+impl AppState {
+    pub fn new(jobs: JobSystem) -> Self {
+        AppState {
+            jobs,
+            max_wait: Duration::from_secs(limits::MAX_WAIT_S),
+        }
+    }
 }
 
 /// HTTP settings.
@@ -54,6 +66,8 @@ pub struct HttpSettings {
     pub rate_limit: Option<f64>,
     /// Proxies whose `X-Forwarded-For` names the client for the rate limit.
     pub trusted_proxies: Vec<std::net::IpAddr>,
+    /// Longest `Prefer: wait=N` honoured (at most 60 s).
+    pub max_wait: Duration,
 }
 
 impl Default for HttpSettings {
@@ -65,6 +79,7 @@ impl Default for HttpSettings {
             api_keys: vec![],
             rate_limit: None,
             trusted_proxies: vec![],
+            max_wait: Duration::from_secs(limits::MAX_WAIT_S),
         }
     }
 }
@@ -162,6 +177,10 @@ async fn index() -> Response {
 
 /// The whole application.
 pub fn app(state: AppState, http: &HttpSettings) -> Router {
+    let state = AppState {
+        max_wait: http.max_wait,
+        ..state
+    };
     let (api, spec) = api_router().split_for_parts();
     let spec_json = Arc::new(openapi_json());
     let swagger: Router<AppState> = Router::from(

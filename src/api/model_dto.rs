@@ -1,5 +1,6 @@
 //! The `model` and `initial` objects of the API and their conversion to the core.
 
+use crate::model::params::radians_in_open;
 use crate::model::{HipTorque, ParamError, Params, Preset, Touchdown};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -45,7 +46,10 @@ impl PresetName {
 /// `{"law": "velocity_feedback", "gain": 1100, "target_speed": 3.0}`; unset numbers
 /// come from the preset when its law is the same, else from these defaults:
 /// torque 250 N·m, gain 1100 N·s, target speed 3 m/s.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+///
+/// (Its schema is written by hand below: the derived one lacks
+/// `additionalProperties: false` on the variants, which the server enforces.)
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
 pub enum HipTorqueDto {
     /// Constant torque τ (N·m) during stance (chapters 4, 5).
@@ -62,6 +66,63 @@ pub enum HipTorqueDto {
     },
 }
 
+impl utoipa::PartialSchema for HipTorqueDto {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{
+            AdditionalProperties, ObjectBuilder, OneOfBuilder, SchemaType, Type,
+        };
+        use utoipa::openapi::{KnownFormat, SchemaFormat};
+        let number = |doc: &str| {
+            ObjectBuilder::new()
+                .schema_type(SchemaType::from_iter([Type::Number, Type::Null]))
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+                .description(Some(doc))
+        };
+        let law = |name: &str| {
+            ObjectBuilder::new()
+                .schema_type(SchemaType::Type(Type::String))
+                .enum_values(Some([name]))
+        };
+        let closed = || {
+            Some(AdditionalProperties::<utoipa::openapi::Schema>::FreeForm(
+                false,
+            ))
+        };
+        OneOfBuilder::new()
+            .item(
+                ObjectBuilder::new()
+                    .description(Some(
+                        "Constant torque τ (N·m) during stance (chapters 4, 5).",
+                    ))
+                    .property("law", law("constant"))
+                    .required("law")
+                    .property("torque", number("τ (N·m), finite."))
+                    .additional_properties(closed()),
+            )
+            .item(
+                ObjectBuilder::new()
+                    .description(Some("τ = g_τ (v_t − ẋ), Eq. (3.12) (chapters 6, 7)."))
+                    .property("law", law("velocity_feedback"))
+                    .required("law")
+                    .property("gain", number("g_τ (N·s), finite."))
+                    .property(
+                        "target_speed",
+                        number("v_t (m/s), > 0.").exclusive_minimum(Some(0.0)),
+                    )
+                    .additional_properties(closed()),
+            )
+            .description(Some(
+                "The hip torque law. `{\"law\": \"constant\", \"torque\": 250}` or \
+                 `{\"law\": \"velocity_feedback\", \"gain\": 1100, \"target_speed\": 3.0}`; \
+                 unset numbers come from the preset when its law is the same, else from these \
+                 defaults: torque 250 N·m, gain 1100 N·s, target speed 3 m/s.",
+            ))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for HipTorqueDto {}
+
 /// The model. All fields optional; unset fields come from the preset.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -69,23 +130,31 @@ pub struct ModelDto {
     /// Preset the unset fields come from. Default `kram-poles`.
     pub preset: Option<PresetName>,
     /// Body mass m (kg), > 0.
-    #[schema(example = 78.8)]
+    #[schema(example = 78.8, exclusive_minimum = 0.0)]
     pub body_mass: Option<f64>,
     /// Load mass M (kg), ≥ 0; 0 is the lumped single-mass model (no suspension).
+    #[schema(minimum = 0.0)]
     pub load_mass: Option<f64>,
     /// Leg stiffness k (N/m), ≥ 0.
+    #[schema(minimum = 0.0)]
     pub leg_stiffness: Option<f64>,
     /// Leg damping c (N·s/m), ≥ 0.
+    #[schema(minimum = 0.0)]
     pub leg_damping: Option<f64>,
     /// Leg rest length l₀ (m), > 0.
+    #[schema(exclusive_minimum = 0.0)]
     pub leg_length: Option<f64>,
     /// Touchdown angle β (degrees from the forward horizontal), in (0, 90).
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 90.0)]
     pub touchdown_angle_deg: Option<f64>,
     /// Suspension stiffness K (N/m), ≥ 0.
+    #[schema(minimum = 0.0)]
     pub suspension_stiffness: Option<f64>,
     /// Suspension damping B (N·s/m), ≥ 0.
+    #[schema(minimum = 0.0)]
     pub suspension_damping: Option<f64>,
     /// Gravity g (m/s²), > 0. Default 9.81.
+    #[schema(exclusive_minimum = 0.0)]
     pub gravity: Option<f64>,
     /// Hip torque law.
     pub hip_torque: Option<HipTorqueDto>,
@@ -130,7 +199,7 @@ impl ModelDto {
             leg_length: self.leg_length.unwrap_or(base.leg_length),
             touchdown_angle: self
                 .touchdown_angle_deg
-                .map(f64::to_radians)
+                .map(|d| radians_in_open(d, 0.0, 90.0))
                 .unwrap_or(base.touchdown_angle),
             suspension_stiffness: self
                 .suspension_stiffness
@@ -187,8 +256,10 @@ pub fn round_deg(rad: f64) -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct InitialDto {
     /// Body speed v (m/s), > 0. Default 3.
+    #[schema(exclusive_minimum = 0.0)]
     pub speed: Option<f64>,
     /// Velocity angle δ below the horizontal (degrees), in (−90, 90). Default 10.6.
+    #[schema(exclusive_minimum = -90.0, exclusive_maximum = 90.0)]
     pub angle_deg: Option<f64>,
     /// Load height y_u (m). Default: static equilibrium l₀ sin β − M g / K.
     pub load_height: Option<f64>,
@@ -202,7 +273,10 @@ impl InitialDto {
         let d = Touchdown::chapter4();
         let td = Touchdown {
             speed: self.speed.unwrap_or(d.speed),
-            angle: self.angle_deg.map(f64::to_radians).unwrap_or(d.angle),
+            angle: self
+                .angle_deg
+                .map(|a| radians_in_open(a, -90.0, 90.0))
+                .unwrap_or(d.angle),
             load_height: self.load_height,
             load_velocity: self.load_velocity,
         };

@@ -80,17 +80,30 @@ fn pos(
     x
 }
 
-pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
-    let mut e = Vec::new();
-    let load_mass = pos(&mut e, "load_mass", req.load_mass, 15.0, 0.0, 200.0);
-    let height = pos(&mut e, "carrier_height", req.carrier_height, 1.6, 0.49, 2.5);
-    if height < 0.5 && height.is_finite() {
-        e.push(FieldError {
-            field: "carrier_height".into(),
-            message: "must be at least 0.5 m".into(),
+/// As [`pos`] on the closed interval `[lo, hi]`.
+fn within(
+    errs: &mut Vec<FieldError>,
+    field: &str,
+    v: Option<f64>,
+    default: f64,
+    lo: f64,
+    hi: f64,
+) -> f64 {
+    let x = v.unwrap_or(default);
+    if !(x.is_finite() && x >= lo && x <= hi) {
+        errs.push(FieldError {
+            field: field.into(),
+            message: format!("must be a number in [{lo}, {hi}], got {x}"),
         });
     }
-    let body_mass = pos(&mut e, "body_mass", req.body_mass, 78.8, 19.99, 200.0);
+    x
+}
+
+pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
+    let mut e = Vec::new();
+    let load_mass = within(&mut e, "load_mass", req.load_mass, 15.0, 0.1, 200.0);
+    let height = within(&mut e, "carrier_height", req.carrier_height, 1.6, 0.5, 2.5);
+    let body_mass = within(&mut e, "body_mass", req.body_mass, 78.8, 20.0, 200.0);
     let sp_id = req.species.clone().unwrap_or_else(|| "kao_zhu".into());
     let base = species(&sp_id);
     if base.is_none() && sp_id != "custom" {
@@ -121,32 +134,27 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
     } else {
         "material.elastic_modulus"
     };
-    if !(e_lo.is_finite() && e_hi.is_finite() && e_lo > 0.0 && e_hi >= e_lo && e_hi < 1e12) {
+    if !(e_lo.is_finite() && e_hi.is_finite() && e_lo >= 1e6 && e_hi >= e_lo && e_hi <= 1e12) {
         e.push(FieldError {
             field: mod_field.into(),
-            message: "must be > 0 (Pa), finite, with lo ≤ hi".into(),
+            message: "must be in [1e6, 1e12] Pa, with lo ≤ hi".into(),
         });
     }
     let strength = m.ultimate_strength.or(bm.map(|b| b.strength));
     let density = m.density.or(bm.map(|b| b.density));
-    let strength = pos(
+    let strength = within(
         &mut e,
         "material.ultimate_strength",
         strength,
         f64::NAN,
-        0.0,
+        1e5,
         1e11,
     );
-    let density = pos(&mut e, "material.density", density, f64::NAN, 0.0, 50_000.0);
+    let density = within(&mut e, "material.density", density, f64::NAN, 1.0, 50_000.0);
     let w = req.wall.clone().unwrap_or_default();
     let wall = match (w.thickness_mm, w.slope, w.intercept_mm) {
         (Some(t), None, None) => {
-            if !(t.is_finite() && t > 0.0) {
-                e.push(FieldError {
-                    field: "wall.thickness_mm".into(),
-                    message: "must be > 0".into(),
-                });
-            }
+            within(&mut e, "wall.thickness_mm", Some(t), t, 0.1, 500.0);
             Some(WallRule::Fixed { thickness_mm: t })
         }
         (None, Some(s), Some(i)) if s.is_finite() && i.is_finite() => Some(WallRule::Linear {
@@ -175,7 +183,7 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
         Some([a, b])
             if a.is_finite()
                 && b.is_finite()
-                && a > 0.0
+                && a >= 1.0
                 && b >= a
                 && b <= 1000.0
                 && (b - a) / GRID_MM <= 4000.0 =>
@@ -185,7 +193,7 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
         Some(_) => {
             e.push(FieldError {
                 field: "diameter_range_mm".into(),
-                message: "must be [lo, hi] mm with 0 < lo ≤ hi ≤ 1000".into(),
+                message: "must be [lo, hi] mm with 1 ≤ lo ≤ hi ≤ 1000".into(),
             });
             (1.0, 1.0)
         }
@@ -206,26 +214,26 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
         1.0,
         10.0,
     );
-    let max_pole_mass = pos(
+    let max_pole_mass = within(
         &mut e,
         "constraints.max_pole_mass",
         c.max_pole_mass,
         2.0,
-        0.0,
+        0.01,
         100.0,
     );
-    let min_sf = pos(
+    let min_sf = within(
         &mut e,
         "constraints.min_safety_factor",
         c.min_safety_factor,
         2.0,
-        0.0,
+        0.01,
         100.0,
     );
     let k_max = req
         .k_max
-        .map(|k| pos(&mut e, "k_max", Some(k), 0.0, 0.0, 1e7));
-    let target_speed = pos(&mut e, "target_speed", req.target_speed, 3.0, 0.99, 6.0);
+        .map(|k| within(&mut e, "k_max", Some(k), 0.0, 1.0, 1e7));
+    let target_speed = within(&mut e, "target_speed", req.target_speed, 3.0, 1.0, 6.0);
     let poles = req.poles.unwrap_or(1);
     if !(1..=2).contains(&poles) {
         e.push(FieldError {
@@ -236,29 +244,29 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
     let mut pole = None;
     let mut pole_norm = None;
     if let Some(ph) = &req.pole {
-        let d = pos(
+        let d = within(
             &mut e,
             "pole.outer_diameter_mm",
-            ph.outer_diameter_mm,
+            Some(ph.outer_diameter_mm),
             f64::NAN,
-            0.0,
+            1.0,
             1000.0,
         );
         let t = ph.wall_thickness_mm.or_else(|| wall.map(|w| w.wall_mm(d)));
-        let t = pos(&mut e, "pole.wall_thickness_mm", t, f64::NAN, 0.0, 500.0);
+        let t = within(&mut e, "pole.wall_thickness_mm", t, f64::NAN, 0.1, 500.0);
         if d.is_finite() && t.is_finite() && 2.0 * t > d {
             e.push(FieldError {
                 field: "pole.wall_thickness_mm".into(),
                 message: format!("must be at most half the diameter ({} mm)", d / 2.0),
             });
         }
-        let l = pos(&mut e, "pole.length", ph.length, f64::NAN, 0.0, 20.0);
-        let arm = pos(
+        let l = within(&mut e, "pole.length", Some(ph.length), f64::NAN, 0.1, 20.0);
+        let arm = within(
             &mut e,
             "pole.tie_distance",
             ph.tie_distance,
             l / 2.0,
-            0.0,
+            0.01,
             10.0,
         );
         if arm.is_finite() && l.is_finite() && arm > l / 2.0 + 1e-9 {
@@ -269,7 +277,7 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
         }
         let sag = ph
             .measured_sag
-            .map(|s| pos(&mut e, "pole.measured_sag", Some(s), 0.0, 0.0, 5.0));
+            .map(|s| within(&mut e, "pole.measured_sag", Some(s), 0.0, 1e-4, 5.0));
         pole = Some((
             Section {
                 outer: d / 1000.0,
@@ -280,9 +288,9 @@ pub fn plan_pole_design(req: &PoleDesignRequest) -> Result<PolePlan, ApiError> {
             sag,
         ));
         pole_norm = Some(PoleInHandDto {
-            outer_diameter_mm: Some(d),
+            outer_diameter_mm: d,
             wall_thickness_mm: Some(t),
-            length: Some(l),
+            length: l,
             tie_distance: Some(arm),
             measured_sag: sag,
         });

@@ -17,14 +17,14 @@ use std::time::Duration;
 use utoipa::IntoParams;
 
 /// `Prefer: wait=N` (RFC 7240), N capped at 60 s.
-fn prefer_wait(headers: &HeaderMap) -> Option<Duration> {
+fn prefer_wait(headers: &HeaderMap, max: Duration) -> Option<Duration> {
     for v in headers.get_all("prefer") {
         let Ok(s) = v.to_str() else { continue };
         for pref in s.split([',', ';']) {
             let pref = pref.trim();
             if let Some(n) = pref.strip_prefix("wait=") {
                 if let Ok(n) = n.trim().parse::<u64>() {
-                    return Some(Duration::from_secs(n.min(limits::MAX_WAIT_S)));
+                    return Some(Duration::from_secs(n.min(limits::MAX_WAIT_S)).min(max));
                 }
             }
         }
@@ -44,7 +44,7 @@ async fn submit(
     let id = rec.id.clone();
     let mut rec = rec;
     let mut status = StatusCode::ACCEPTED;
-    if let Some(wait) = prefer_wait(headers) {
+    if let Some(wait) = prefer_wait(headers, state.max_wait) {
         if let Some(r) = state.jobs.wait(&id, wait).await? {
             if r.status.is_terminal() {
                 status = StatusCode::CREATED;
@@ -227,8 +227,10 @@ pub async fn get_result_csv(
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct PlotQuery {
-    /// A summary metric (sweeps; default `peak_load_force`), `max_modulus`, or a
-    /// fixed-point field (continuations; default `max_modulus`).
+    /// Sweeps: a summary metric (default `peak_load_force`), `max_modulus` or a
+    /// fixed-point field (orbit mode). Continuations: `max_modulus` (default) or a
+    /// fixed-point field; a summary metric answers 409.
+    #[param(value_type = Option<PlotMetric>)]
     pub y: Option<String>,
 }
 
@@ -241,10 +243,10 @@ pub struct PlotQuery {
     params(("id" = String, Path, description = "Job id (UUID)"), PlotQuery),
     responses(
         (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
-        (status = 400, description = "Unknown metric", body = Problem, content_type = "application/problem+json"),
+        (status = 400, description = "Unknown metric or query parameter", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "Not succeeded, or no plot for this kind", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Not succeeded, no plot for this kind, or no such metric in this kind's result", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn get_plot_svg(
@@ -254,6 +256,9 @@ pub async fn get_plot_svg(
 ) -> Result<Response, ApiError> {
     let id = parse_id(id)?;
     let Query(q) = q.map_err(|e| ApiError::BadRequest(e.body_text(), vec![]))?;
+    if let Some(y) = q.y.as_deref() {
+        super::downloads::check_metric(y)?;
+    }
     let rec = state
         .jobs
         .get(&id)
@@ -359,11 +364,12 @@ pub struct ListQuery {
     /// Page size, 1–200. Default 50.
     #[param(minimum = 1, maximum = 200)]
     pub limit: Option<u32>,
-    /// From a previous page's `next_cursor`.
+    /// From a previous page's `next_cursor` (a positive integer).
+    #[param(pattern = "^[1-9][0-9]{0,17}$")]
     pub cursor: Option<String>,
 }
 
-/// Jobs, newest first.
+/// Jobs, newest first, without their results (get a job for its result).
 #[utoipa::path(
     get,
     path = "/v1/jobs",
@@ -388,11 +394,15 @@ pub async fn list_jobs(
         ));
     }
     let before_seq = match q.cursor.as_deref() {
-        None | Some("") => None,
+        None => None,
         Some(c) => Some(
-            c.parse::<i64>()
-                .ok()
-                .filter(|v| *v > 0)
+            Some(c)
+                .filter(|c| {
+                    (1..=18).contains(&c.len())
+                        && !c.starts_with('0')
+                        && c.bytes().all(|b| b.is_ascii_digit())
+                })
+                .and_then(|c| c.parse::<i64>().ok())
                 .ok_or_else(|| ApiError::BadRequest("invalid cursor".into(), vec![]))?,
         ),
     };

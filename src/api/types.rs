@@ -110,7 +110,8 @@ pub struct JobDto {
     /// The request as understood, with defaults filled in.
     #[schema(value_type = Object)]
     pub request: Value,
-    /// The result of a succeeded job (its shape depends on `kind`).
+    /// The result of a succeeded job (its shape depends on `kind`); always null in
+    /// `GET /v1/jobs` listings (get the job for it).
     #[schema(value_type = Option<Object>)]
     pub result: Option<Value>,
     /// Why a job failed or was cancelled.
@@ -163,9 +164,11 @@ pub struct SimulationRequest {
     pub initial: Option<InitialDto>,
     /// Strides to simulate, 1–20000. Default 20.
     #[schema(minimum = 1, maximum = 20000)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub strides: Option<u32>,
     /// Strides at the end that the summary covers, 1–`strides`. Default min(10, strides).
     #[schema(minimum = 1, maximum = 20000)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub measure_strides: Option<u32>,
     /// Trajectory sample rate (Hz), 0–10000; 0 or unset: no trajectory. At most
     /// 200000 samples are kept.
@@ -373,12 +376,14 @@ pub struct FixedPointRequest {
     pub initial: Option<InitialDto>,
     /// Period to solve for, 1–16; unset: detected.
     #[schema(minimum = 1, maximum = 16)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub period: Option<u32>,
     /// Relative tolerance of the integrator, 1e-13–1e-6. Default 1e-10.
     #[schema(minimum = 1e-13, maximum = 1e-6)]
     pub tolerance: Option<f64>,
     /// Strides iterated before Newton, 0–5000. Default 200.
     #[schema(minimum = 0, maximum = 5000)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub settle_strides: Option<u32>,
     /// How the Jacobian is taken. Default `central`.
     pub jacobian: Option<JacobianDto>,
@@ -438,12 +443,16 @@ pub struct ContinuationRequest {
     /// The guess for the first gait (default: chapter 4.1).
     pub initial: Option<InitialDto>,
     /// The model field continued: `suspension_stiffness`, `hip_torque.torque`, …
+    /// It must belong to the model's hip-torque law.
+    #[schema(value_type = ModelField)]
     pub parameter: String,
-    /// From `start` to `stop`.
+    /// From `start` to `stop` (start ≠ stop, both valid values of the parameter).
     pub range: SpanDto,
-    /// Nominal step (parameter units); at most 5000 steps in the range.
+    /// Nominal step (parameter units), > 0; at most 5000 steps in the range.
+    #[schema(exclusive_minimum = 0.0)]
     pub step: f64,
     /// Relative tolerance of the integrator, 1e-13–1e-6. Default 1e-10.
+    #[schema(minimum = 1e-13, maximum = 1e-6)]
     pub tolerance: Option<f64>,
 }
 
@@ -495,13 +504,18 @@ pub struct ContinuationResult {
 #[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDto {
-    /// Young's modulus E (Pa), > 0.
+    /// Young's modulus E (Pa), 1e6–1e12.
+    #[schema(minimum = 1e6, maximum = 1e12)]
     pub elastic_modulus: Option<f64>,
-    /// E as a range `[lo, hi]` (Pa); the region then works across it.
+    /// E as a range `[lo, hi]` (Pa), 1e6 ≤ lo ≤ hi ≤ 1e12; the region then works across
+    /// it. Not together with `elastic_modulus`.
+    #[schema(schema_with = modulus_range_schema)]
     pub elastic_modulus_range: Option<[f64; 2]>,
-    /// Ultimate tensile strength σ_uts (Pa), > 0.
+    /// Ultimate tensile strength σ_uts (Pa), 1e5–1e11.
+    #[schema(minimum = 1e5, maximum = 1e11)]
     pub ultimate_strength: Option<f64>,
-    /// Density ρ (kg/m³), > 0.
+    /// Density ρ (kg/m³), 1–50000.
+    #[schema(minimum = 1.0, maximum = 50000.0)]
     pub density: Option<f64>,
 }
 
@@ -509,7 +523,8 @@ pub struct MaterialDto {
 #[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WallDto {
-    /// A fixed wall (mm).
+    /// A fixed wall (mm), 0.1–500. Give it alone, or `slope` with `intercept_mm`.
+    #[schema(minimum = 0.1, maximum = 500.0)]
     pub thickness_mm: Option<f64>,
     /// `t = slope · D + intercept_mm`.
     pub slope: Option<f64>,
@@ -520,27 +535,37 @@ pub struct WallDto {
 #[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ConstraintsDto {
-    /// Peak shoulder force cap as a multiple of M g, > 1. Default 1.5.
+    /// Peak shoulder force cap as a multiple of M g, 1 < r ≤ 10. Default 1.5.
+    #[schema(exclusive_minimum = 1.0, maximum = 10.0)]
     pub max_force_ratio: Option<f64>,
-    /// Heaviest pole (kg), > 0. Default 2.
+    /// Heaviest pole (kg), 0.01–100. Default 2.
+    #[schema(minimum = 0.01, maximum = 100.0)]
     pub max_pole_mass: Option<f64>,
-    /// Smallest factor of safety against fracture, > 0. Default 2.
+    /// Smallest factor of safety against fracture, 0.01–100. Default 2.
+    #[schema(minimum = 0.01, maximum = 100.0)]
     pub min_safety_factor: Option<f64>,
 }
 
 /// The pole the carrier has.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PoleInHandDto {
-    /// Outer diameter at the shoulder (mm), > 0.
-    pub outer_diameter_mm: Option<f64>,
-    /// Wall (mm), 0 < t ≤ D/2. Default: the species relation.
+    /// Outer diameter at the shoulder (mm), 1–1000.
+    #[schema(minimum = 1.0, maximum = 1000.0)]
+    pub outer_diameter_mm: f64,
+    /// Wall (mm), 0.1–500 and t ≤ D/2. Default: the species relation (which must
+    /// give such a wall at D).
+    #[schema(minimum = 0.1, maximum = 500.0)]
     pub wall_thickness_mm: Option<f64>,
-    /// Length (m), > 0.
-    pub length: Option<f64>,
-    /// Where the loads hang, from the shoulder (m). Default: the ends (L/2).
+    /// Length (m), 0.1–20.
+    #[schema(minimum = 0.1, maximum = 20.0)]
+    pub length: f64,
+    /// Where the loads hang, from the shoulder (m), 0.01–10 and a ≤ L/2. Default: the
+    /// ends (L/2).
+    #[schema(minimum = 0.01, maximum = 10.0)]
     pub tie_distance: Option<f64>,
-    /// The sag measured with the load hung on it (m): K = M g / sag, no E needed.
+    /// The sag measured with the load hung on it (m), 1e-4–5: K = M g / sag, no E needed.
+    #[schema(minimum = 1e-4, maximum = 5.0)]
     pub measured_sag: Option<f64>,
 }
 
@@ -548,28 +573,39 @@ pub struct PoleInHandDto {
 #[derive(Clone, Debug, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PoleDesignRequest {
-    /// Load M (kg), both ends together, 0 < M ≤ 200. Default 15.
+    /// Load M (kg), both ends together, 0.1–200. Default 15.
+    #[schema(minimum = 0.1, maximum = 200.0)]
     pub load_mass: Option<f64>,
     /// The carrier's height H (m), 0.5–2.5. Default 1.6. The sag may be at most H/2.
+    #[schema(minimum = 0.5, maximum = 2.5)]
     pub carrier_height: Option<f64>,
     /// The carrier's body mass (kg), 20–200. Default 78.8.
+    #[schema(minimum = 20.0, maximum = 200.0)]
     pub body_mass: Option<f64>,
-    /// `kao_zhu` (default), `mao_zhu`, `pvc` or `custom` (then `material` and `wall` are required).
+    /// `kao_zhu` (default), `mao_zhu`, `pvc` or `custom` (then `material` with E,
+    /// strength and density, `wall` and `diameter_range_mm` are required).
+    #[schema(value_type = Option<SpeciesName>)]
     pub species: Option<String>,
     /// Material overrides.
     pub material: Option<MaterialDto>,
-    /// Diameters to consider (mm). Default: the species' range.
+    /// Diameters to consider `[lo, hi]` (mm), 1 ≤ lo ≤ hi ≤ 1000. Default: the species' range.
+    #[schema(schema_with = diameter_range_schema)]
     pub diameter_range_mm: Option<[f64; 2]>,
     /// Wall rule override.
     pub wall: Option<WallDto>,
     /// Limits.
     pub constraints: Option<ConstraintsDto>,
-    /// Stiffness cap (N/m); unset: from the model (the kram runner with these masses).
+    /// Stiffness cap (N/m), 1–1e7; unset: from the model (the kram runner with
+    /// these masses).
+    #[schema(minimum = 1.0, maximum = 1e7)]
     pub k_max: Option<f64>,
     /// Running speed for the model (m/s), 1–6. Default 3. Walking is slower than the
     /// model's running gait and gives a lower K_max (thesis §7.7.2).
+    #[schema(minimum = 1.0, maximum = 6.0)]
     pub target_speed: Option<f64>,
     /// 1 (default) or 2 poles side by side.
+    #[schema(minimum = 1, maximum = 2)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub poles: Option<u32>,
     /// The pole in hand, for a verdict.
     pub pole: Option<PoleInHandDto>,
@@ -665,6 +701,159 @@ pub struct PoleDesignResult {
     pub region_svg: String,
 }
 
+/// Names of the model fields that can be continued or swept.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+pub enum ModelField {
+    #[serde(rename = "body_mass")]
+    BodyMass,
+    #[serde(rename = "load_mass")]
+    LoadMass,
+    #[serde(rename = "leg_stiffness")]
+    LegStiffness,
+    #[serde(rename = "leg_damping")]
+    LegDamping,
+    #[serde(rename = "leg_length")]
+    LegLength,
+    #[serde(rename = "touchdown_angle_deg")]
+    TouchdownAngleDeg,
+    #[serde(rename = "suspension_stiffness")]
+    SuspensionStiffness,
+    #[serde(rename = "suspension_damping")]
+    SuspensionDamping,
+    #[serde(rename = "gravity")]
+    Gravity,
+    #[serde(rename = "hip_torque.torque")]
+    HipTorqueTorque,
+    #[serde(rename = "hip_torque.gain")]
+    HipTorqueGain,
+    #[serde(rename = "hip_torque.target_speed")]
+    HipTorqueTargetSpeed,
+}
+
+/// What a sweep can vary: a model field, or the first touchdown's speed or angle.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+pub enum SweepParameter {
+    #[serde(rename = "body_mass")]
+    BodyMass,
+    #[serde(rename = "load_mass")]
+    LoadMass,
+    #[serde(rename = "leg_stiffness")]
+    LegStiffness,
+    #[serde(rename = "leg_damping")]
+    LegDamping,
+    #[serde(rename = "leg_length")]
+    LegLength,
+    #[serde(rename = "touchdown_angle_deg")]
+    TouchdownAngleDeg,
+    #[serde(rename = "suspension_stiffness")]
+    SuspensionStiffness,
+    #[serde(rename = "suspension_damping")]
+    SuspensionDamping,
+    #[serde(rename = "gravity")]
+    Gravity,
+    #[serde(rename = "hip_torque.torque")]
+    HipTorqueTorque,
+    #[serde(rename = "hip_torque.gain")]
+    HipTorqueGain,
+    #[serde(rename = "hip_torque.target_speed")]
+    HipTorqueTargetSpeed,
+    #[serde(rename = "initial.speed")]
+    InitialSpeed,
+    #[serde(rename = "initial.angle_deg")]
+    InitialAngleDeg,
+}
+
+/// A touchdown coordinate of a basin axis.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BasinField {
+    Speed,
+    AngleDeg,
+    LoadHeight,
+    LoadVelocity,
+}
+
+/// A metric to plot: a summary metric, `max_modulus`, or a fixed-point field.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PlotMetric {
+    AvgSpeed,
+    StrideFrequencyHz,
+    StrideFrequencyRadS,
+    StrideLength,
+    StanceDuration,
+    BodyAmplitude,
+    LoadAmplitude,
+    PeakLoadForce,
+    MinLoadForce,
+    StancePowerMean,
+    StridePowerMean,
+    HipTorqueMax,
+    HipTorqueRms,
+    MaxModulus,
+    Speed,
+    AngleDeg,
+    LoadHeight,
+    LoadVelocity,
+}
+
+/// A pole material.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeciesName {
+    KaoZhu,
+    MaoZhu,
+    Pvc,
+    Custom,
+}
+
+fn pair_schema(lo: f64, hi: f64, nullable: bool) -> utoipa::openapi::Schema {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, SchemaType, Type};
+    let item = ObjectBuilder::new()
+        .schema_type(SchemaType::Type(Type::Number))
+        .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+            utoipa::openapi::KnownFormat::Double,
+        )))
+        .minimum(Some(lo))
+        .maximum(Some(hi));
+    let ty = if nullable {
+        SchemaType::from_iter([Type::Array, Type::Null])
+    } else {
+        SchemaType::Type(Type::Array)
+    };
+    ArrayBuilder::new()
+        .schema_type(ty)
+        .items(item)
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .into()
+}
+
+fn modulus_range_schema() -> utoipa::openapi::Schema {
+    pair_schema(1e6, 1e12, true)
+}
+
+fn diameter_range_schema() -> utoipa::openapi::Schema {
+    pair_schema(1.0, 1000.0, true)
+}
+
+fn resolution_schema() -> utoipa::openapi::Schema {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, SchemaType, Type};
+    ArrayBuilder::new()
+        .items(
+            ObjectBuilder::new()
+                .schema_type(SchemaType::Type(Type::Integer))
+                .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+                    utoipa::openapi::KnownFormat::Int32,
+                )))
+                .minimum(Some(2))
+                .maximum(Some(500)),
+        )
+        .min_items(Some(2))
+        .max_items(Some(2))
+        .into()
+}
+
 /// `{start, stop, count}`: `count` evenly spaced values including both ends.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -673,6 +862,7 @@ pub struct RangeDto {
     pub stop: f64,
     /// 1–10000.
     #[schema(minimum = 1, maximum = 10000)]
+    #[serde(deserialize_with = "int::u32")]
     pub count: u32,
 }
 
@@ -680,7 +870,12 @@ pub struct RangeDto {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SecondAxisDto {
+    /// As `parameter`, and different from it.
+    #[schema(value_type = SweepParameter)]
     pub parameter: String,
+    /// The values (1–10000), or a `range`: exactly one of the two. At most 40000
+    /// points in the grid.
+    #[schema(min_items = 1, max_items = 10000)]
     pub values: Option<Vec<f64>>,
     pub range: Option<RangeDto>,
 }
@@ -702,19 +897,27 @@ pub enum SweepModeDto {
 pub struct SweepRequest {
     pub model: Option<ModelDto>,
     pub initial: Option<InitialDto>,
-    /// A model field (`suspension_stiffness`, `hip_torque.gain`, …) or `initial.speed`, `initial.angle_deg`.
+    /// A model field (`suspension_stiffness`, `hip_torque.gain`, …) or `initial.speed`,
+    /// `initial.angle_deg`. A model field must belong to the model's hip-torque law.
+    #[schema(value_type = SweepParameter)]
     pub parameter: String,
-    /// The values (at most 10000), or a `range`.
+    /// The values (1–10000), or a `range`: exactly one of the two.
+    #[schema(min_items = 1, max_items = 10000)]
     pub values: Option<Vec<f64>>,
     pub range: Option<RangeDto>,
     /// A second parameter for a 2-D grid (at most 40000 points in all).
     pub second: Option<SecondAxisDto>,
     pub mode: Option<SweepModeDto>,
     /// Simulate mode: strides before measuring, 0–2000. Default 60.
+    #[schema(minimum = 0, maximum = 2000)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub transient_strides: Option<u32>,
     /// Simulate mode: strides measured, 1–200. Default 10.
+    #[schema(minimum = 1, maximum = 200)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub measure_strides: Option<u32>,
     /// Relative tolerance, 1e-13–1e-5. Default 1e-9.
+    #[schema(minimum = 1e-13, maximum = 1e-5)]
     pub tolerance: Option<f64>,
 }
 
@@ -752,8 +955,11 @@ pub struct SweepResult {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BasinAxisDto {
-    /// `speed` (m/s), `angle_deg` (degrees), `load_height` (m) or `load_velocity` (m/s).
+    /// `speed` (m/s), `angle_deg` (degrees), `load_height` (m) or `load_velocity` (m/s);
+    /// the load fields need a load (load_mass > 0).
+    #[schema(value_type = BasinField)]
     pub field: String,
+    /// start < stop.
     pub range: SpanDto,
 }
 
@@ -767,10 +973,15 @@ pub struct BasinRequest {
     pub x: BasinAxisDto,
     pub y: BasinAxisDto,
     /// `[nx, ny]`, each 2–500, at most 40000 cells.
+    #[schema(schema_with = resolution_schema)]
+    #[serde(deserialize_with = "int::pair_u32")]
     pub resolution: [u32; 2],
     /// Strides per cell at most, 1–2000. Default 60.
+    #[schema(minimum = 1, maximum = 2000)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
     pub strides: Option<u32>,
     /// Relative tolerance, 1e-12–1e-5. Default 1e-9.
+    #[schema(minimum = 1e-12, maximum = 1e-5)]
     pub tolerance: Option<f64>,
 }
 
@@ -784,4 +995,69 @@ pub struct BasinResult {
     /// Grid values along x and y (in the fields' units).
     pub x: Vec<f64>,
     pub y: Vec<f64>,
+}
+
+/// Integer fields that also take integral JSON numbers written with a fraction
+/// (`17.0`): JSON Schema counts `17.0` as an integer, serde's `u32` does not.
+pub(crate) mod int {
+    use serde::de::{self, Deserializer, Visitor};
+    use std::fmt;
+
+    struct U32;
+
+    impl Visitor<'_> for U32 {
+        type Value = u32;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a non-negative integer")
+        }
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<u32, E> {
+            u32::try_from(v).map_err(|_| E::custom(format!("{v} is out of range")))
+        }
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<u32, E> {
+            u32::try_from(v).map_err(|_| E::custom(format!("{v} is out of range")))
+        }
+        fn visit_f64<E: de::Error>(self, v: f64) -> Result<u32, E> {
+            if v.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&v) {
+                Ok(v as u32)
+            } else {
+                Err(E::custom(format!(
+                    "expected a non-negative integer, got {v}"
+                )))
+            }
+        }
+    }
+
+    /// `u32`.
+    pub fn u32<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+        d.deserialize_any(U32)
+    }
+
+    /// `Option<u32>` (null or absent: `None`).
+    pub fn opt_u32<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
+        struct Opt;
+        impl<'de> Visitor<'de> for Opt {
+            type Value = Option<u32>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a non-negative integer or null")
+            }
+            fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_some<D2: Deserializer<'de>>(self, d: D2) -> Result<Self::Value, D2::Error> {
+                super::int::u32(d).map(Some)
+            }
+        }
+        d.deserialize_option(Opt)
+    }
+
+    /// `[u32; 2]`.
+    pub fn pair_u32<'de, D: Deserializer<'de>>(d: D) -> Result<[u32; 2], D::Error> {
+        #[derive(serde::Deserialize)]
+        struct W(#[serde(deserialize_with = "u32")] u32);
+        let [a, b]: [W; 2] = serde::Deserialize::deserialize(d)?;
+        Ok([a.0, b.0])
+    }
 }

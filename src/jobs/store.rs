@@ -47,7 +47,7 @@ pub trait JobStore: Send + Sync + 'static {
     ) -> BoxFut<'a, Result<JobRecord, StoreError>>;
     /// One job.
     fn get<'a>(&'a self, id: &'a str) -> BoxFut<'a, Result<Option<JobRecord>, StoreError>>;
-    /// Jobs, newest first.
+    /// Jobs, newest first, without their results (`result` is `None`).
     fn list<'a>(&'a self, filter: &'a ListFilter)
         -> BoxFut<'a, Result<Vec<JobRecord>, StoreError>>;
     /// How many jobs are queued.
@@ -107,6 +107,14 @@ CREATE INDEX IF NOT EXISTS jobs_kind_seq ON jobs (kind, seq);
 macro_rules! columns {
     () => {
         "seq, id, kind, status, progress, created_at, started_at, finished_at, request, result, error"
+    };
+}
+
+/// The columns of a listing: the result is left out (a page of big sweeps would be
+/// hundreds of megabytes); `GET /v1/jobs/{id}` has it.
+macro_rules! list_columns {
+    () => {
+        "seq, id, kind, status, progress, created_at, started_at, finished_at, request, NULL AS result, error"
     };
 }
 
@@ -191,7 +199,7 @@ impl JobStore for SqliteStore {
         Box::pin(async move {
             let rows = sqlx::query(concat!(
                 "SELECT ",
-                columns!(),
+                list_columns!(),
                 " FROM jobs WHERE (?1 IS NULL OR kind = ?1) AND (?2 IS NULL OR status = ?2) \
                  AND (?3 IS NULL OR seq < ?3) ORDER BY seq DESC LIMIT ?4"
             ))

@@ -212,7 +212,7 @@ impl Params {
             "leg_stiffness" => p.leg_stiffness = v,
             "leg_damping" => p.leg_damping = v,
             "leg_length" => p.leg_length = v,
-            "touchdown_angle_deg" => p.touchdown_angle = v.to_radians(),
+            "touchdown_angle_deg" => p.touchdown_angle = radians_in_open(v, 0.0, 90.0),
             "suspension_stiffness" => p.suspension_stiffness = v,
             "suspension_damping" => p.suspension_damping = v,
             "gravity" => p.gravity = v,
@@ -434,5 +434,20 @@ impl Touchdown {
             load_height: (!single_mass).then_some(z[2]),
             load_velocity: (!single_mass).then_some(z[3]),
         }
+    }
+}
+
+/// Degrees to radians, keeping an angle that lies strictly inside `(lo_deg, hi_deg)`
+/// strictly inside the interval in radians too: `5e-324°` underflows to 0 rad and
+/// `89.99999999999999°` may round up to π/2, either of which validation would then
+/// reject although the degree value was valid. Angles outside the interval convert
+/// plainly (and are rejected by validation).
+pub fn radians_in_open(deg: f64, lo_deg: f64, hi_deg: f64) -> f64 {
+    let r = deg.to_radians();
+    if deg > lo_deg && deg < hi_deg {
+        let (lo, hi) = (lo_deg.to_radians(), hi_deg.to_radians());
+        r.clamp(lo.next_up(), hi.next_down())
+    } else {
+        r
     }
 }
