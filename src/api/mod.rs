@@ -122,6 +122,15 @@ async fn require_key(
         description = "Running with a suspended load (Potwar 2013): simulations, periodic gaits, sweeps and bamboo pole design, as jobs. SI units; angles in degrees where a name ends in `_deg`.",
         license(name = "MIT OR Apache-2.0")
     ),
+    components(schemas(
+        types::PlotMetric,
+        types::SimulationResult,
+        types::FixedPointResult,
+        types::ContinuationResult,
+        types::SweepResult,
+        types::BasinResult,
+        types::PoleDesignResult
+    )),
     tags(
         (name = "jobs", description = "Queue a computation, then read or cancel it"),
         (name = "reference", description = "Presets and materials"),
