@@ -243,3 +243,77 @@ fn resonance_every_stiffness_has_a_gait_or_a_stated_reason() {
     assert!(covered.first().unwrap() - 2000.0 < 1.0 && 8000.0 - covered.last().unwrap() < 250.0);
     assert!(r.gaps.iter().all(|g| !g.reason.is_empty()));
 }
+
+/// Central differences at rtol 1e-12 have error ≈ ∛rtol² ≈ 1e-8 (truncation and
+/// integration balanced); the variational Jacobian is exact up to the integration
+/// error. 1e-5 (the figure) leaves room, relative to max(|J|, 1).
+const MONODROMY_AGREEMENT: f64 = 1e-5;
+
+fn assert_jacobians_agree(label: &str, map: &ReturnMap, z: &[f64], k: u32) {
+    let exact = monodromy(map, z, k).unwrap();
+    let central = jacobian(map, z, k, JacobianMethod::Central).unwrap();
+    let scale = central.amax().max(1.0);
+    let diff = (&exact - &central).amax();
+    eprintln!("{label}: max diff {diff:e}, scale {scale:e}");
+    assert!(
+        diff <= MONODROMY_AGREEMENT * scale,
+        "{label}: |exact − central| = {diff:e} (scale {scale})\nexact {exact}\ncentral {central}"
+    );
+}
+
+#[test]
+fn the_variational_monodromy_agrees_with_central_differences_to_1e_5() {
+    // the two-mass kram runner with velocity feedback (Table 6.2, B = 100), at its gait
+    let p = Params {
+        suspension_damping: 100.0,
+        ..Preset::KramPoles.params()
+    };
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-12));
+    let fp = find_fixed_point(
+        &map,
+        &Touchdown::chapter4().resolve(&p),
+        &FixedPointOptions::default(),
+        &Silent,
+    )
+    .unwrap();
+    assert_jacobians_agree("kram B=100 fixed point", &map, &fp.z, 1);
+    // away from the gait, and over three strides
+    let z = Touchdown::chapter4().resolve(&p);
+    assert_jacobians_agree("kram, chapter 4.1 start, 3 strides", &map, &z, 3);
+    // constant torque, a soft suspension (chapter 5)
+    let p5 = Preset::Ch5Stability.params();
+    let map5 = ReturnMap::new(p5, SimOptions::with_rtol(1e-12));
+    assert_jacobians_agree("ch5 start", &map5, &Touchdown::chapter4().resolve(&p5), 1);
+    // the lumped single-mass runner of §5.4.1 (2 × 2)
+    let p1 = Params {
+        body_mass: 85.0,
+        load_mass: 0.0,
+        hip_torque: HipTorque::Constant { torque: 250.0 },
+        ..Preset::Ch4Energetics.params()
+    };
+    let map1 = ReturnMap::new(p1, SimOptions::with_rtol(1e-12));
+    let z1 = Touchdown::chapter4().resolve(&p1);
+    assert_jacobians_agree("single mass", &map1, &z1[..2], 1);
+}
+
+#[test]
+fn the_variational_monodromy_gives_the_same_multipliers_as_the_fixed_point_search() {
+    let p = Params {
+        suspension_damping: 45.0,
+        ..Preset::KramPoles.params()
+    };
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-11));
+    let opts = FixedPointOptions::default();
+    let fp = find_fixed_point(&map, &Touchdown::chapter4().resolve(&p), &opts, &Silent).unwrap();
+    let exact = find_fixed_point(
+        &map,
+        &Touchdown::chapter4().resolve(&p),
+        &FixedPointOptions {
+            jacobian: JacobianMethod::Variational,
+            ..opts
+        },
+        &Silent,
+    )
+    .unwrap();
+    assert!((fp.max_modulus - exact.max_modulus).abs() < MONODROMY_AGREEMENT);
+}

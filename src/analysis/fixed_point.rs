@@ -26,6 +26,9 @@ pub enum JacobianMethod {
     /// The thesis's forward difference: perturbation 0.01 in the table's units
     /// (m/s, degrees, m, m/s).
     ThesisForward,
+    /// Exact: the variational equations with saltation matrices
+    /// ([`super::monodromy`]).
+    Variational,
 }
 
 /// Settings.
@@ -164,6 +167,7 @@ pub fn jacobian(
                 }
             }
         }
+        JacobianMethod::Variational => return super::monodromy::monodromy(map, z, k),
         JacobianMethod::ThesisForward => {
             let (f0, _) = map.iterate(z, k)?;
             for c in 0..n {

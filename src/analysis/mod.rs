@@ -6,12 +6,14 @@
 pub mod basin;
 pub mod continuation;
 pub mod fixed_point;
+pub mod monodromy;
 pub mod return_map;
 pub mod sweep;
 
 pub use fixed_point::{
     find_fixed_point, FixedPoint, FixedPointOptions, JacobianMethod, Multiplier, Stability,
 };
+pub use monodromy::monodromy;
 pub use return_map::{MapError, ReturnMap};
 
 /// A long computation's link to its caller: progress in [0, 1] and whether to stop.

@@ -245,6 +245,7 @@ pub fn plan_fixed_point(req: &FixedPointRequest) -> Result<FixedPointPlan, ApiEr
         jacobian: match jac {
             JacobianDto::Central => JacobianMethod::Central,
             JacobianDto::ThesisForward => JacobianMethod::ThesisForward,
+            JacobianDto::Variational => JacobianMethod::Variational,
         },
         ..FixedPointOptions::default()
     };

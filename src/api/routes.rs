@@ -82,6 +82,7 @@ macro_rules! job_route {
                     headers(("Location" = String, description = "/v1/jobs/{id}"))),
                 (status = 400, description = "Malformed JSON", body = Problem, content_type = "application/problem+json"),
                 (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+                (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
                 (status = 408, description = "Body not sent within 20 s", body = Problem, content_type = "application/problem+json"),
                 (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
                 (status = 415, description = "Not JSON", body = Problem, content_type = "application/problem+json"),
@@ -165,6 +166,7 @@ job_route!(
     responses(
         (status = 200, body = Vec<SpeciesDto>),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u32, description = "seconds"))),
     )
@@ -207,6 +209,9 @@ fn text(content_type: &'static str, body: String) -> Response {
     responses(
         (status = 200, description = "CSV", content_type = "text/csv", body = String),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Not succeeded, or no CSV for this kind", body = Problem, content_type = "application/problem+json"),
     )
@@ -245,6 +250,9 @@ pub struct PlotQuery {
         (status = 200, description = "SVG", content_type = "image/svg+xml", body = String),
         (status = 400, description = "Unknown metric or query parameter", body = Problem, content_type = "application/problem+json"),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Not succeeded, no plot for this kind, or no such metric in this kind's result", body = Problem, content_type = "application/problem+json"),
     )
@@ -279,6 +287,9 @@ pub async fn get_plot_svg(
     responses(
         (status = 200, description = "The job (or its CSV with `Accept: text/csv`)", body = JobDto),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "CSV asked of an unfinished job", body = Problem, content_type = "application/problem+json"),
     )
@@ -316,6 +327,9 @@ pub async fn get_job(
         (status = 200, description = "Cancelled", body = JobDto),
         (status = 202, description = "Cancellation requested; still running", body = JobDto),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
     )
@@ -378,6 +392,9 @@ pub struct ListQuery {
     responses(
         (status = 200, description = "A page of jobs", body = JobPage),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
+            headers(("Retry-After" = u32, description = "seconds"))),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 400, description = "Bad filter or cursor", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -437,6 +454,7 @@ pub async fn list_jobs(
     responses(
         (status = 200, body = Vec<PresetDto>),
         (status = 401, description = "API key missing or wrong (when keys are configured)", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error (the store failed); details are logged, never shown", body = Problem, content_type = "application/problem+json"),
         (status = 429, description = "Rate limit (when configured)", body = Problem, content_type = "application/problem+json",
             headers(("Retry-After" = u32, description = "seconds"))),
     )

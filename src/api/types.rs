@@ -364,6 +364,9 @@ pub enum JacobianDto {
     Central,
     /// The thesis's forward difference with perturbation 0.01 (m/s, degrees, m, m/s).
     ThesisForward,
+    /// Exact: the variational equations integrated with the state, with saltation
+    /// matrices at lift-off and touchdown.
+    Variational,
 }
 
 /// `POST /v1/fixed-points`.

@@ -26,6 +26,9 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 cd "$here"
+# All checks but one: `use_after_free` expects 404 after a DELETE, but DELETE
+# /v1/jobs/{id} cancels the job (API.md) and the cancelled job stays readable with
+# status "cancelled" — by contract, not a leak.
 PYTHONPATH="$here" SCHEMATHESIS_HOOKS=hooks "$venv/bin/schemathesis" --no-color run \
   "$root/openapi/openapi.json" --url "http://127.0.0.1:$port" \
-  --checks all --max-examples "$examples" --seed 20261213
+  --checks all --exclude-checks use_after_free --max-examples "$examples" --seed 20261213
