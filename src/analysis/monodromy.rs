@@ -97,6 +97,8 @@ impl Sub for Dual {
         }
     }
 }
+// The product and quotient rules: clippy sees `+` in `Mul` and `*` in `Div`.
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl Mul for Dual {
     type Output = Dual;
     fn mul(self, o: Dual) -> Dual {
@@ -106,6 +108,7 @@ impl Mul for Dual {
         }
     }
 }
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl Div for Dual {
     type Output = Dual;
     fn div(self, o: Dual) -> Dual {
