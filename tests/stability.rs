@@ -317,3 +317,42 @@ fn the_variational_monodromy_gives_the_same_multipliers_as_the_fixed_point_searc
     .unwrap();
     assert!((fp.max_modulus - exact.max_modulus).abs() < MONODROMY_AGREEMENT);
 }
+
+/// §5.4.1 the thesis's way: iterate the map from its start and see whether the
+/// runner settles on a periodic gait. Above ≈ 195.1 N·m it does (period 1 down to
+/// ≈ 201, then period 2 after the period doubling); below, it falls. The thesis:
+/// "no periodic gait below τ ≈ 192 N·m".
+#[test]
+fn chapter_5_4_1_iterating_from_the_thesis_start_finds_no_gait_below_about_195_n_m() {
+    let settle = |tau: f64| {
+        let p = Params {
+            body_mass: 85.0,
+            load_mass: 0.0,
+            hip_torque: HipTorque::Constant { torque: tau },
+            ..Preset::Ch4Energetics.params()
+        };
+        let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
+        let opts = FixedPointOptions {
+            settle_strides: 2000,
+            ..FixedPointOptions::default()
+        };
+        find_fixed_point(&map, &Touchdown::chapter4().resolve(&p), &opts, &Silent).unwrap()
+    };
+    for (tau, period) in [(250.0, 1), (204.0, 1), (198.0, 2), (195.5, 2)] {
+        let fp = settle(tau);
+        assert!(
+            fp.converged && fp.period == period && fp.stability == Stability::Stable,
+            "τ = {tau}: {:?} period {} {:?}",
+            fp.converged,
+            fp.period,
+            fp.stability
+        );
+    }
+    for tau in [194.5, 192.0, 185.0] {
+        let fp = settle(tau);
+        assert!(
+            !fp.converged && fp.failure.is_some(),
+            "τ = {tau}: a gait where the thesis has none"
+        );
+    }
+}
