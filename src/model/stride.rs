@@ -587,9 +587,13 @@ impl Simulation {
                 if kind != Kind::Extremum || !dir.crossed(g0[i], g1[i]) {
                     continue;
                 }
-                let (t, s) = self
-                    .solver
-                    .locate(sys, g0[i], g1[i], |t, s| event_value(sys, t, s, i));
+                // an extremum's value is flat in time to first order: EXTREMUM_T_TOL
+                // (1e-6 s) puts its error near 1e-12 of the value
+                let (t, s) =
+                    self.solver
+                        .locate_within(sys, g0[i], g1[i], EXTREMUM_T_TOL, |t, s| {
+                            event_value(sys, t, s, i)
+                        });
                 if t <= t_end {
                     acc.see(sys, &s);
                 }
