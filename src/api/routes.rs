@@ -196,6 +196,16 @@ fn parse_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> 
     Ok(id)
 }
 
+/// Renders a download off the async runtime's threads: a big result (a 200000-sample
+/// trajectory, a 40000-point sweep) takes real CPU to parse and write.
+async fn render(
+    f: impl FnOnce() -> Result<String, ApiError> + Send + 'static,
+) -> Result<String, ApiError> {
+    tokio::task::spawn_blocking(f)
+        .await
+        .map_err(|e| ApiError::Internal(format!("rendering task: {e}")))?
+}
+
 fn text(content_type: &'static str, body: String) -> Response {
     ([(header::CONTENT_TYPE, content_type)], body).into_response()
 }
@@ -223,7 +233,7 @@ pub async fn get_result_csv(
     let rec = load_job(&state, id).await?;
     Ok(text(
         "text/csv; charset=utf-8",
-        super::downloads::csv(&rec)?,
+        render(move || super::downloads::csv(&rec)).await?,
     ))
 }
 
@@ -274,7 +284,7 @@ pub async fn get_plot_svg(
         .ok_or_else(|| ApiError::NotFound(format!("no job {id}")))?;
     Ok(text(
         "image/svg+xml",
-        super::downloads::svg(&rec, q.y.as_deref())?,
+        render(move || super::downloads::svg(&rec, q.y.as_deref())).await?,
     ))
 }
 
@@ -307,7 +317,7 @@ pub async fn get_job(
     if wants_csv {
         return Ok(text(
             "text/csv; charset=utf-8",
-            super::downloads::csv(&rec)?,
+            render(move || super::downloads::csv(&rec)).await?,
         ));
     }
     Ok(Json(JobDto::from(rec)).into_response())

@@ -225,13 +225,21 @@ impl Chart {
         for s in &self.series {
             let mut pts = String::new();
             let mut paths = Vec::new();
+            // A long series is thinned to what the picture can show: per pixel
+            // column, its lowest and highest points (in order), so peaks survive
+            // and a 200000-sample trajectory stays a few thousand points.
+            let mut col = Column::default();
             for (x, y) in s.x.iter().zip(&s.y) {
                 if x.is_finite() && y.is_finite() {
-                    let _ = write!(pts, "{:.1},{:.1} ", f.px(*x), f.py(*y));
-                } else if !pts.is_empty() {
-                    paths.push(std::mem::take(&mut pts));
+                    col.add(f.px(*x), f.py(*y), &mut pts);
+                } else {
+                    col.flush(&mut pts);
+                    if !pts.is_empty() {
+                        paths.push(std::mem::take(&mut pts));
+                    }
                 }
             }
+            col.flush(&mut pts);
             if !pts.is_empty() {
                 paths.push(pts);
             }
@@ -355,4 +363,102 @@ pub fn heat_map(
         esc(z_label)
     );
     out
+}
+
+/// The points of one pixel column of a polyline: the first, the lowest and the
+/// highest, written in the order they came.
+#[derive(Default)]
+struct Column {
+    x: Option<i64>,
+    /// (index, px, py) of the first, the lowest-py and the highest-py point
+    keep: Option<[(usize, f64, f64); 3]>,
+    n: usize,
+}
+
+impl Column {
+    fn add(&mut self, px: f64, py: f64, out: &mut String) {
+        let c = px.floor() as i64;
+        if self.x != Some(c) {
+            self.flush(out);
+            self.x = Some(c);
+        }
+        self.n += 1;
+        let p = (self.n, px, py);
+        match &mut self.keep {
+            None => self.keep = Some([p, p, p]),
+            Some(k) => {
+                if py < k[1].2 {
+                    k[1] = p;
+                }
+                if py > k[2].2 {
+                    k[2] = p;
+                }
+            }
+        }
+    }
+
+    fn flush(&mut self, out: &mut String) {
+        if let Some(mut k) = self.keep.take() {
+            k.sort_by_key(|p| p.0);
+            let mut last = 0;
+            for (i, px, py) in k {
+                if i != last {
+                    let _ = write!(out, "{px:.1},{py:.1} ");
+                    last = i;
+                }
+            }
+        }
+        self.x = None;
+    }
+}
+
+#[cfg(test)]
+mod thinning_tests {
+    use super::*;
+
+    #[test]
+    fn a_long_series_is_thinned_to_the_pixels_but_keeps_its_peak() {
+        let n = 200_000;
+        let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut y: Vec<f64> = x.iter().map(|t| (t / 5000.0).sin()).collect();
+        y[123_457] = 5.0; // a one-sample spike
+        let svg = Chart {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![Series {
+                label: "s".into(),
+                x,
+                y,
+                color: "#000",
+                dashed: false,
+            }],
+            bands: vec![],
+        }
+        .svg();
+        let pts = svg
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .count();
+        assert!(pts < 4000, "{pts} points");
+        // the spike is the top of the plot area: some point sits at the smallest py
+        let pys: Vec<f64> = svg
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|p| p.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        let top = pys.iter().copied().fold(f64::INFINITY, f64::min);
+        let spikes = pys.iter().filter(|p| (**p - top).abs() < 0.05).count();
+        assert_eq!(spikes, 1, "the one-sample spike survives, once");
+    }
 }

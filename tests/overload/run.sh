@@ -19,8 +19,10 @@ for _ in $(seq 100); do
   curl -fsS "$base/healthz" >/dev/null 2>&1 && break
   sleep 0.1
 done
-# One job: 2000 strides of the kram preset (about 20 ms of one core).
-job='{"model": {"preset": "kram-poles"}, "strides": 2000, "measure_strides": 10}'
+# One job: 2010 strides of the kram preset (about 30 ms of one core here), as a
+# one-point sweep so its result is small: the memory check is about the server, not
+# about how glibc recycles 600 KB result strings.
+job='{"model": {"preset": "kram-poles"}, "parameter": "suspension_stiffness", "values": [525], "transient_strides": 2000, "measure_strides": 10}'
 rss() { awk '/VmRSS/ {print $2}' "/proc/$pid/status"; }
 idle() {
   curl -fsS "$base/v1/jobs?status=queued&limit=1" | python3 -c 'import json,sys; sys.exit(0 if not json.load(sys.stdin)["jobs"] else 1)' &&
@@ -37,7 +39,7 @@ t = lambda s: datetime.fromisoformat(s.replace("Z", "+00:00")).timestamp()
 base, a, b = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 n, cursor = 0, None
 while True:
-    url = f"{base}/v1/jobs?kind=simulation&status=succeeded&limit=200" + (f"&cursor={cursor}" if cursor else "")
+    url = f"{base}/v1/jobs?kind=sweep&status=succeeded&limit=200" + (f"&cursor={cursor}" if cursor else "")
     page = json.load(urllib.request.urlopen(url))
     n += sum(a <= t(j["finished_at"]) <= b for j in page["jobs"])
     cursor = page["next_cursor"]
@@ -48,11 +50,11 @@ PY
 }
 
 echo "== capacity, first estimate: 60 jobs at once, 2 workers"
-"$loadgen" --url "$base/v1/simulations" --method POST --body "$job" --rate 2000 --duration 0.03 >"$data/cap.json"
+"$loadgen" --url "$base/v1/sweeps" --method POST --body "$job" --rate 2000 --duration 0.03 >"$data/cap.json"
 drain
 # Throughput while the workers were busy: jobs finished per second between the
 # first and the last finish.
-capacity=$(curl -fsS "$base/v1/jobs?kind=simulation&limit=200" | python3 -c '
+capacity=$(curl -fsS "$base/v1/jobs?kind=sweep&limit=200" | python3 -c '
 import json, sys
 from datetime import datetime
 t = lambda s: datetime.fromisoformat(s.replace("Z", "+00:00")).timestamp()
@@ -63,7 +65,7 @@ echo "first estimate $capacity jobs/s"
 echo "== warm-up and capacity: POST at twice that for 10 s (the queue stays full; the"
 echo "   allocator and SQLite's page cache reach their working size)"
 t0=$(date +%s.%N)
-"$loadgen" --url "$base/v1/simulations" --method POST --body "$job" --rate "$(python3 -c "print(2 * $capacity)")" --duration 10 >"$data/warm.json"
+"$loadgen" --url "$base/v1/sweeps" --method POST --body "$job" --rate "$(python3 -c "print(2 * $capacity)")" --duration 10 >"$data/warm.json"
 t1=$(date +%s.%N)
 rss_fresh_max=$(rss)
 drain
@@ -81,7 +83,7 @@ rss0=$(rss)
 
 echo "== overload: POST at $rate/s and GET at 100/s for 30 s"
 t2=$(date +%s.%N)
-"$loadgen" --url "$base/v1/simulations" --method POST --body "$job" --rate "$rate" --duration 30 >"$data/post.json" &
+"$loadgen" --url "$base/v1/sweeps" --method POST --body "$job" --rate "$rate" --duration 30 >"$data/post.json" &
 lp=$!
 "$loadgen" --url "$base/v1/jobs/$id" --rate 100 --duration 30 >"$data/get.json" &
 lg=$!
