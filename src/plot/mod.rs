@@ -40,6 +40,8 @@ const ML: f64 = 78.0;
 const MR: f64 = 170.0;
 const MT: f64 = 40.0;
 const MB: f64 = 58.0;
+/// Most tick marks per axis.
+const MAX_TICKS: usize = 40;
 
 /// "Nice" tick step for a span (1, 2, 2.5 or 5 × 10ᵏ).
 pub fn nice_step(span: f64, target: usize) -> f64 {
@@ -129,8 +131,13 @@ fn axes(out: &mut String, title: &str, xl: &str, yl: &str, f: &Frame) {
     );
     let xs = nice_step(f.x1 - f.x0, 6);
     let ys = nice_step(f.y1 - f.y0, 6);
+    // At most MAX_TICKS per axis: a span that overflows (values near ±1.8e308) gives
+    // a step that no longer moves `t`, and the loop must still end.
     let mut t = (f.x0 / xs).ceil() * xs;
-    while t <= f.x1 + xs * 1e-9 {
+    for _ in 0..MAX_TICKS {
+        if !(t <= f.x1 + xs * 1e-9) {
+            break;
+        }
         let x = f.px(t);
         let _ = write!(
             out,
@@ -143,7 +150,10 @@ fn axes(out: &mut String, title: &str, xl: &str, yl: &str, f: &Frame) {
         t += xs;
     }
     let mut t = (f.y0 / ys).ceil() * ys;
-    while t <= f.y1 + ys * 1e-9 {
+    for _ in 0..MAX_TICKS {
+        if !(t <= f.y1 + ys * 1e-9) {
+            break;
+        }
         let y = f.py(t);
         let _ = write!(
             out,
@@ -460,5 +470,29 @@ mod thinning_tests {
         let top = pys.iter().copied().fold(f64::INFINITY, f64::min);
         let spikes = pys.iter().filter(|p| (**p - top).abs() < 0.05).count();
         assert_eq!(spikes, 1, "the one-sample spike survives, once");
+    }
+}
+
+#[cfg(test)]
+mod extreme_tests {
+    use super::*;
+
+    #[test]
+    fn values_near_the_largest_double_still_give_a_bounded_chart() {
+        let svg = Chart {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![Series {
+                label: "s".into(),
+                x: vec![-1.7e308, 1.7e308],
+                y: vec![-1.7e308, 1.7e308],
+                color: "#000",
+                dashed: false,
+            }],
+            bands: vec![],
+        }
+        .svg();
+        assert!(svg.len() < 100_000, "{} bytes", svg.len());
     }
 }
