@@ -135,7 +135,7 @@ fn axes(out: &mut String, title: &str, xl: &str, yl: &str, f: &Frame) {
     // a step that no longer moves `t`, and the loop must still end.
     let mut t = (f.x0 / xs).ceil() * xs;
     for _ in 0..MAX_TICKS {
-        if !(t <= f.x1 + xs * 1e-9) {
+        if t.is_nan() || t > f.x1 + xs * 1e-9 {
             break;
         }
         let x = f.px(t);
@@ -151,7 +151,7 @@ fn axes(out: &mut String, title: &str, xl: &str, yl: &str, f: &Frame) {
     }
     let mut t = (f.y0 / ys).ceil() * ys;
     for _ in 0..MAX_TICKS {
-        if !(t <= f.y1 + ys * 1e-9) {
+        if t.is_nan() || t > f.y1 + ys * 1e-9 {
             break;
         }
         let y = f.py(t);
