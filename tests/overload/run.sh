@@ -118,7 +118,7 @@ growth = (rssmax - rss0) / rss0
 print(f"RSS: {rss_warm} kB after the warm-up, {rss0} kB before the 30 s, {rssmax} kB at most, {rss1} kB after: growth {100 * growth:.1f} %")
 fails = []
 if set(post["status"]) - {"202", "503"} or post["errors"]:
-    fails.append("POST answers other than 202/503")
+    fails.append(f"POST answers other than 202/503: {post['status']}, errors {post['errors']}")
 if "503" not in post["status"]:
     fails.append("the queue never filled (no 503): not an overload")
 if set(get["status"]) - {"200"} or get["errors"]:
