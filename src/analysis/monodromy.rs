@@ -116,9 +116,10 @@ impl Div for Dual {
     }
 }
 
-/// The stance forces as duals: `(ẍ·m, leg part of ÿ·m, vertical GRF)`, the same
-/// expressions as [`crate::model::dynamics::stance_forces`] (errata E2, E3).
-fn stance_duals(p: &Params, foot_x: f64, s: &State) -> (Dual, Dual, Dual) {
+/// The stance forces as duals: `(ẍ·m, vertical GRF)` — the GRF is also the leg's
+/// part of `ÿ·m` — the same expressions as
+/// [`crate::model::dynamics::stance_forces`] (errata E2, E3).
+fn stance_duals(p: &Params, foot_x: f64, s: &State) -> (Dual, Dual) {
     let x = Dual::var(s[0], 0);
     let y = Dual::var(s[Y], 1);
     let vx = Dual::var(s[VX], 2);
@@ -140,7 +141,7 @@ fn stance_duals(p: &Params, foot_x: f64, s: &State) -> (Dual, Dual, Dual) {
         (Dual::constant(p.leg_length) - l).scale(p.leg_stiffness) - l_dot.scale(p.leg_damping);
     let fx = f_torque * sin - f_leg * cos;
     let grf = f_leg * sin + f_torque * cos;
-    (fx, grf, grf)
+    (fx, grf)
 }
 
 /// `A = ∂f/∂s` over `(x, y, ẋ, ẏ, y_u, ẏ_u)` at `s`.
@@ -152,7 +153,7 @@ fn field_jacobian(sys: &Dynamics, s: &State) -> Mat6 {
     a[(1, 3)] = 1.0;
     a[(4, 5)] = 1.0;
     if let Phase::Stance { foot_x } = sys.phase {
-        let (fx, fy, _) = stance_duals(p, foot_x, s);
+        let (fx, fy) = stance_duals(p, foot_x, s);
         for j in 0..4 {
             a[(2, j)] = fx.d[j] / m;
             a[(3, j)] = fy.d[j] / m;
@@ -327,7 +328,7 @@ fn stride_jacobian(map: &ReturnMap, z: &[f64; 4]) -> Result<(DMatrix<f64>, [f64;
     };
     let f_minus = field6(&stance.sys, &s_lo);
     let f_plus = field6(&flight.sys, &s_lo);
-    let (_, _, g) = stance_duals(&p, foot_x, &s_lo);
+    let (_, g) = stance_duals(&p, foot_x, &s_lo);
     let grad = Vec6::from_column_slice(&[g.d[0], g.d[1], g.d[2], g.d[3], 0.0, 0.0]);
     let salt = Mat6::identity() + (f_plus - f_minus) * grad.transpose() / grad.dot(&f_minus);
     let phi = salt * phi_st;

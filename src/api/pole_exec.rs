@@ -62,6 +62,7 @@ pub struct PolePlan {
     pub normalized: PoleDesignRequest,
 }
 
+/// `v` (or `default`), checked to lie in `(lo, hi]`; a miss is pushed onto `errs`.
 fn pos(
     errs: &mut Vec<FieldError>,
     field: &str,
@@ -70,14 +71,7 @@ fn pos(
     lo: f64,
     hi: f64,
 ) -> f64 {
-    let x = v.unwrap_or(default);
-    if !(x.is_finite() && x > lo && x <= hi) {
-        errs.push(FieldError {
-            field: field.into(),
-            message: format!("must be a number in ({lo}, {hi}], got {x}"),
-        });
-    }
-    x
+    bounded(errs, field, v.unwrap_or(default), (lo, hi), true)
 }
 
 /// As [`pos`] on the closed interval `[lo, hi]`.
@@ -89,11 +83,22 @@ fn within(
     lo: f64,
     hi: f64,
 ) -> f64 {
-    let x = v.unwrap_or(default);
-    if !(x.is_finite() && x >= lo && x <= hi) {
+    bounded(errs, field, v.unwrap_or(default), (lo, hi), false)
+}
+
+fn bounded(
+    errs: &mut Vec<FieldError>,
+    field: &str,
+    x: f64,
+    (lo, hi): (f64, f64),
+    open: bool,
+) -> f64 {
+    let above = if open { x > lo } else { x >= lo };
+    if !(x.is_finite() && above && x <= hi) {
+        let lb = if open { '(' } else { '[' };
         errs.push(FieldError {
             field: field.into(),
-            message: format!("must be a number in [{lo}, {hi}], got {x}"),
+            message: format!("must be a number in {lb}{lo}, {hi}], got {x}"),
         });
     }
     x
