@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context};
 use biandan::api::{self, AppState, HttpSettings};
-use biandan::jobs::{JobSystem, Settings, SqliteStore};
+use biandan::jobs::{JobStore, JobSystem, PgStore, Settings, SqliteStore};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -53,9 +53,23 @@ struct ServeArgs {
     /// Worker threads (jobs run at once). Default: the number of cores.
     #[arg(long, env = "BIANDAN_WORKERS")]
     workers: Option<usize>,
-    /// A shared PostgreSQL store for several instances (postgres://…).
-    #[arg(long, env = "BIANDAN_DATABASE_URL")]
+    /// A shared PostgreSQL store for several instances (postgres://user@host:port/db);
+    /// unset: the embedded SQLite store in --data-dir (one instance).
+    #[arg(long, env = "BIANDAN_DATABASE_URL", hide_env_values = true)]
     database_url: Option<String>,
+    /// This instance's id in the shared store (default: host name, process id and a
+    /// random suffix). Give a stable one (a replica name) and a restarted instance
+    /// takes back its own running jobs at once instead of after their leases.
+    #[arg(long, env = "BIANDAN_INSTANCE_ID")]
+    instance_id: Option<String>,
+    /// How long a claim on a job or chunk lasts without a heartbeat (s, 2–3600);
+    /// a dead instance's work is claimed again after it.
+    #[arg(long, env = "BIANDAN_LEASE_SECONDS", default_value_t = 30, value_parser = clap::value_parser!(u64).range(2..=3600))]
+    lease_seconds: u64,
+    /// Cells per chunk when a big sweep or basin is split across workers and
+    /// instances (16–40000).
+    #[arg(long, env = "BIANDAN_CHUNK_CELLS", default_value_t = 256, value_parser = clap::value_parser!(u64).range(16..=40000))]
+    chunk_cells: u64,
     /// Most queued jobs; beyond it submissions answer 503.
     #[arg(long, env = "BIANDAN_QUEUE_CAPACITY", default_value_t = 1024)]
     queue_capacity: u64,
@@ -136,9 +150,6 @@ fn init_logs(format: LogFormat) {
 
 fn serve(args: ServeArgs) -> anyhow::Result<()> {
     init_logs(args.log_format);
-    if args.database_url.is_some() {
-        bail!("--database-url: the shared PostgreSQL store is not available in this version; use the embedded store (--data-dir)");
-    }
     let workers = args.workers.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -171,6 +182,13 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         job_time_limit: Duration::from_secs(args.job_time_limit.max(1)),
         retention: Duration::from_secs(args.retention_hours * 3600),
         shutdown_grace: Duration::from_secs(args.shutdown_grace),
+        instance_id: match &args.instance_id {
+            Some(id) if !id.trim().is_empty() && id.len() <= 200 => id.trim().to_string(),
+            Some(_) => bail!("--instance-id must be 1–200 characters"),
+            None => biandan::jobs::default_instance_id(),
+        },
+        lease: Duration::from_secs(args.lease_seconds),
+        chunk_cells: args.chunk_cells as usize,
     };
     let http = HttpSettings {
         body_limit: args.body_limit,
@@ -186,16 +204,25 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         .build()
         .context("cannot start the runtime")?;
     rt.block_on(async move {
-        let store = SqliteStore::open(&args.data_dir)
-            .await
-            .with_context(|| format!("cannot open the store in {}", args.data_dir.display()))?;
-        let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings.clone()).await?;
+        let (store, where_): (Arc<dyn JobStore>, String) = match &args.database_url {
+            Some(url) => (
+                Arc::new(PgStore::connect(url).await.context("cannot connect to the PostgreSQL store")?),
+                "postgresql".into(),
+            ),
+            None => (
+                Arc::new(SqliteStore::open(&args.data_dir).await.with_context(|| {
+                    format!("cannot open the store in {}", args.data_dir.display())
+                })?),
+                args.data_dir.display().to_string(),
+            ),
+        };
+        let jobs = JobSystem::start(store, Arc::new(api::exec::CoreExecutor), settings.clone()).await?;
         let app = api::app(AppState::new(jobs.clone()), &http);
         let listener = tokio::net::TcpListener::bind(args.listen)
             .await
             .with_context(|| format!("cannot listen on {}", args.listen))?;
         let local = listener.local_addr()?;
-        tracing::info!(addr = %local, workers, data_dir = %args.data_dir.display(), "biandan listening");
+        tracing::info!(addr = %local, workers, store = %where_, instance = %settings.instance_id, "biandan listening");
         // for scripts that start us on port 0
         println!("listening on http://{local}");
         let grace = settings.shutdown_grace;

@@ -4,7 +4,7 @@ use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
 use biandan::api::{self, AppState, HttpSettings};
-use biandan::jobs::{JobSystem, Settings, SqliteStore};
+use biandan::jobs::{JobStore, JobSystem, PgStore, Settings, SqliteStore};
 use http_body_util::BodyExt;
 use serde_json::{json, Value};
 use std::sync::Arc;
@@ -15,8 +15,13 @@ mod common;
 
 async fn app_with(settings: Settings, http: HttpSettings) -> (Router, JobSystem) {
     let dir = common::temp_dir("api");
-    let store = SqliteStore::open(&dir).await.unwrap();
-    let jobs = JobSystem::start(Arc::new(store), Arc::new(api::exec::CoreExecutor), settings)
+    let store: Arc<dyn JobStore> = if common::store_is_postgres() {
+        let url = common::pg_database(&dir.display().to_string());
+        Arc::new(PgStore::connect(&url).await.unwrap())
+    } else {
+        Arc::new(SqliteStore::open(&dir).await.unwrap())
+    };
+    let jobs = JobSystem::start(store, Arc::new(api::exec::CoreExecutor), settings)
         .await
         .unwrap();
     (api::app(AppState::new(jobs.clone()), &http), jobs)

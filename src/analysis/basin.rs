@@ -86,9 +86,14 @@ pub struct Basin {
     pub y: Vec<f64>,
 }
 
-enum End {
+/// Where a cell's iteration ended (pass 1).
+#[derive(Clone, Debug, PartialEq)]
+pub enum End {
+    /// A stride moved the state less than `settle_tol`; the end state.
     Settled(Vec<f64>),
+    /// Still moving after `strides` strides; the end state.
     Moving(Vec<f64>),
+    /// The gait fell (or the cell was not admissible).
     Fell,
 }
 
@@ -111,10 +116,34 @@ pub fn basin(
     progress: &dyn Progress,
 ) -> Result<Basin, AnalysisError> {
     let n = xs.len() * ys.len();
+    let ends = basin_ends(map, z_base, xf, xs, yf, ys, opts, 0..n, progress)?;
+    let b = basin_from_ends(map, ends, xs, ys, opts);
+    progress.report(1.0);
+    Ok(b)
+}
+
+/// Pass 1 for the cells `part` (index `iy * xs.len() + ix`): where each cell's
+/// iteration ends. Every part joined in order, then [`basin_from_ends`], gives
+/// exactly [`basin`]. Progress counts the part's cells (to 0.95).
+#[allow(clippy::too_many_arguments)]
+pub fn basin_ends(
+    map: &ReturnMap,
+    z_base: &[f64; 4],
+    xf: Field,
+    xs: &[f64],
+    yf: Field,
+    ys: &[f64],
+    opts: &BasinOptions,
+    part: std::ops::Range<usize>,
+    progress: &dyn Progress,
+) -> Result<Vec<End>, AnalysisError> {
+    let cells = xs.len() * ys.len();
+    let part = part.start.min(cells)..part.end.min(cells);
+    let n = part.len().max(1);
     let done = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let dim = map.dim();
-    let ends: Vec<End> = (0..n)
+    let ends: Vec<End> = part
         .into_par_iter()
         .map(|k| {
             if stop.load(Ordering::Relaxed) {
@@ -157,6 +186,18 @@ pub fn basin(
     if stop.load(Ordering::Relaxed) {
         return Err(AnalysisError::Stopped);
     }
+    Ok(ends)
+}
+
+/// Pass 2: attractors from the settled ends (greedy clustering in grid order,
+/// each refined by Newton) and every cell's label. `ends` covers the whole grid.
+pub fn basin_from_ends(
+    map: &ReturnMap,
+    ends: Vec<End>,
+    xs: &[f64],
+    ys: &[f64],
+    opts: &BasinOptions,
+) -> Basin {
     // cluster the settled end points in grid order, refine each by Newton
     let mut attractors: Vec<Vec<f64>> = Vec::new();
     for e in &ends {
@@ -192,15 +233,14 @@ pub fn basin(
     let labels = (0..ys.len())
         .map(|iy| {
             (0..xs.len())
-                .map(|ix| label(&ends[iy * xs.len() + ix]))
+                .map(|ix| ends.get(iy * xs.len() + ix).map_or(UNDECIDED, label))
                 .collect()
         })
         .collect();
-    progress.report(1.0);
-    Ok(Basin {
+    Basin {
         attractors,
         labels,
         x: xs.to_vec(),
         y: ys.to_vec(),
-    })
+    }
 }

@@ -169,11 +169,50 @@ pub fn run_sweep(
     opts: SimOptions,
     progress: &dyn Progress,
 ) -> Result<Vec<SweepPoint>, AnalysisError> {
+    let units = sweep_units(mode, first.1.len(), second.map_or(1, |s| s.1.len()));
+    run_sweep_part(base, init, first, second, mode, opts, 0..units, progress)
+}
+
+/// The independent units of a sweep, the pieces it may be split into: its
+/// points when simulating, its rows (one value of the second axis) when
+/// following orbits, because an orbit sweep seeds each point's Newton iteration
+/// with the previous point's fixed point along the row.
+pub fn sweep_units(mode: Mode, first_len: usize, rows: usize) -> usize {
+    match mode {
+        Mode::Simulate { .. } => first_len * rows,
+        Mode::Orbit { .. } => rows,
+    }
+}
+
+/// Points of a sweep per unit (see [`sweep_units`]).
+pub fn points_per_unit(mode: Mode, first_len: usize) -> usize {
+    match mode {
+        Mode::Simulate { .. } => 1,
+        Mode::Orbit { .. } => first_len,
+    }
+}
+
+/// Runs the units `part` of the sweep (see [`sweep_units`]), returning their
+/// points in grid order. Running every part and joining them in order gives
+/// exactly [`run_sweep`]'s points. Progress counts the part's points.
+#[allow(clippy::too_many_arguments)]
+pub fn run_sweep_part(
+    base: &Params,
+    init: &Touchdown,
+    first: (&Axis, &[f64]),
+    second: Option<(&Axis, &[f64])>,
+    mode: Mode,
+    opts: SimOptions,
+    part: std::ops::Range<usize>,
+    progress: &dyn Progress,
+) -> Result<Vec<SweepPoint>, AnalysisError> {
     let rows: Vec<Option<f64>> = match second {
         None => vec![None],
         Some((_, v)) => v.iter().map(|x| Some(*x)).collect(),
     };
-    let total = first.1.len() * rows.len();
+    let units = sweep_units(mode, first.1.len(), rows.len());
+    let part = part.start.min(units)..part.end.min(units);
+    let total = (part.len() * points_per_unit(mode, first.1.len())).max(1);
     let done = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let tick = || {
@@ -217,26 +256,21 @@ pub fn run_sweep(
         pt.values = values;
         pt
     };
+    let nx = first.1.len();
     let out: Vec<Vec<SweepPoint>> = match mode {
-        Mode::Simulate { .. } => rows
-            .iter()
-            .map(|y| {
-                first
-                    .1
-                    .par_iter()
-                    .map(|x| {
-                        if stop.load(Ordering::Relaxed) {
-                            return None;
-                        }
-                        let p = point_at(*x, *y, None);
-                        tick();
-                        Some(p)
-                    })
-                    .collect::<Option<Vec<_>>>()
-                    .unwrap_or_default()
+        Mode::Simulate { .. } => vec![part
+            .into_par_iter()
+            .map(|k| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let p = point_at(first.1[k % nx], rows[k / nx], None);
+                tick();
+                Some(p)
             })
-            .collect(),
-        Mode::Orbit { .. } => rows
+            .collect::<Option<Vec<_>>>()
+            .unwrap_or_default()],
+        Mode::Orbit { .. } => rows[part]
             .par_iter()
             .map(|y| {
                 let mut row = Vec::with_capacity(first.1.len());

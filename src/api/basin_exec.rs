@@ -5,10 +5,11 @@ use super::exec::CtxProgress;
 use super::exec::{analysis_failure, common_model};
 use super::model_dto::{ModelDto, TouchdownDto};
 use super::types::*;
-use crate::analysis::basin::{basin, BasinOptions, Field};
+use crate::analysis::basin::{basin, basin_ends, basin_from_ends, Basin, BasinOptions, End, Field};
 use crate::analysis::ReturnMap;
 use crate::jobs::{JobContext, JobFailure};
 use crate::model::{Params, SimOptions, Touchdown};
+use serde_json::{json, Value};
 
 pub struct BasinPlan {
     pub params: Params,
@@ -97,6 +98,105 @@ pub fn plan_basin(req: &BasinRequest) -> Result<BasinPlan, ApiError> {
     })
 }
 
+fn cells(plan: &BasinPlan) -> usize {
+    plan.x.1.len() * plan.y.1.len()
+}
+
+/// Into how many chunks of about `chunk_cells` cells to split the basin's
+/// first pass (`None`: small enough to run whole).
+pub fn split_basin(plan: &BasinPlan, chunk_cells: usize) -> Option<u32> {
+    let n = cells(plan);
+    let count = n.div_ceil(chunk_cells.max(1));
+    (n > chunk_cells && count >= 2)
+        .then(|| u32::try_from(count).ok())
+        .flatten()
+}
+
+/// Pass 1 of chunk `index` of `count`: where each of its cells ended, as JSON
+/// (`null`: fell; `{"settled": z}` or `{"moving": z}`, section coordinates).
+pub fn run_basin_chunk(
+    plan: &BasinPlan,
+    index: u32,
+    count: u32,
+    ctx: &JobContext,
+) -> Result<Value, JobFailure> {
+    let map = ReturnMap::new(plan.params, SimOptions::with_rtol(plan.tol));
+    let z = plan.touchdown.resolve(&plan.params);
+    let progress = CtxProgress(ctx);
+    let range = super::sweep_exec::part(cells(plan), index, count);
+    let ends = ctx
+        .install(|| {
+            basin_ends(
+                &map, &z, plan.x.0, &plan.x.1, plan.y.0, &plan.y.1, &plan.opts, range, &progress,
+            )
+        })
+        .map_err(|e| analysis_failure(e, ctx))?;
+    Ok(Value::Array(
+        ends.into_iter()
+            .map(|e| match e {
+                End::Fell => Value::Null,
+                End::Settled(z) => json!({ "settled": z }),
+                End::Moving(z) => json!({ "moving": z }),
+            })
+            .collect(),
+    ))
+}
+
+fn end_of(v: &Value) -> Option<End> {
+    let vec =
+        |z: &Value| -> Option<Vec<f64>> { z.as_array()?.iter().map(|x| x.as_f64()).collect() };
+    match v {
+        Value::Null => Some(End::Fell),
+        Value::Object(m) => match (m.get("settled"), m.get("moving")) {
+            (Some(z), None) => vec(z).map(End::Settled),
+            (None, Some(z)) => vec(z).map(End::Moving),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// Joins the chunks' first passes (by index) and runs the second pass.
+pub fn assemble_basin(plan: &BasinPlan, parts: &[Value]) -> Result<BasinResult, JobFailure> {
+    let corrupt = |d: String| JobFailure::Failed {
+        title: "Incomplete basin".into(),
+        detail: d,
+    };
+    let mut ends = Vec::with_capacity(cells(plan));
+    for p in parts {
+        let a = p
+            .as_array()
+            .ok_or_else(|| corrupt("a chunk's result is not a list".into()))?;
+        for e in a {
+            ends.push(end_of(e).ok_or_else(|| corrupt(format!("a cell's end is malformed: {e}")))?);
+        }
+    }
+    if ends.len() != cells(plan) {
+        return Err(corrupt(format!(
+            "the chunks held {} of {} cells",
+            ends.len(),
+            cells(plan)
+        )));
+    }
+    let map = ReturnMap::new(plan.params, SimOptions::with_rtol(plan.tol));
+    let b = basin_from_ends(&map, ends, &plan.x.1, &plan.y.1, &plan.opts);
+    Ok(result(plan, &map, b))
+}
+
+fn result(plan: &BasinPlan, map: &ReturnMap, b: Basin) -> BasinResult {
+    let single = plan.params.single_mass();
+    BasinResult {
+        attractors: b
+            .attractors
+            .iter()
+            .map(|a| TouchdownDto::from_section(map.full(a), single))
+            .collect(),
+        labels: b.labels,
+        x: b.x,
+        y: b.y,
+    }
+}
+
 pub fn run_basin(plan: &BasinPlan, ctx: &JobContext) -> Result<BasinResult, JobFailure> {
     let map = ReturnMap::new(plan.params, SimOptions::with_rtol(plan.tol));
     let z = plan.touchdown.resolve(&plan.params);
@@ -108,15 +208,5 @@ pub fn run_basin(plan: &BasinPlan, ctx: &JobContext) -> Result<BasinResult, JobF
             )
         })
         .map_err(|e| analysis_failure(e, ctx))?;
-    let single = plan.params.single_mass();
-    Ok(BasinResult {
-        attractors: b
-            .attractors
-            .iter()
-            .map(|a| TouchdownDto::from_section(map.full(a), single))
-            .collect(),
-        labels: b.labels,
-        x: b.x,
-        y: b.y,
-    })
+    Ok(result(plan, &map, b))
 }

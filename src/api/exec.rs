@@ -545,4 +545,95 @@ impl Executor for CoreExecutor {
             detail: e.to_string(),
         })
     }
+
+    fn split(&self, kind: JobKind, request: &Value, chunk_cells: usize) -> Option<u32> {
+        match kind {
+            JobKind::Sweep => {
+                let plan = super::sweep_exec::plan_sweep(&from_value(request).ok()?).ok()?;
+                super::sweep_exec::split_sweep(&plan, chunk_cells)
+            }
+            JobKind::Basin => {
+                let plan = super::basin_exec::plan_basin(&from_value(request).ok()?).ok()?;
+                super::basin_exec::split_basin(&plan, chunk_cells)
+            }
+            _ => None,
+        }
+    }
+
+    fn execute_chunk(
+        &self,
+        kind: JobKind,
+        request: &Value,
+        index: u32,
+        count: u32,
+        ctx: &JobContext,
+    ) -> Result<Value, JobFailure> {
+        let bad = |e: ApiError| JobFailure::Failed {
+            title: "Invalid stored request".into(),
+            detail: e.to_string(),
+        };
+        let encode = |e: serde_json::Error| JobFailure::Failed {
+            title: "Result encoding".into(),
+            detail: e.to_string(),
+        };
+        match kind {
+            JobKind::Sweep => {
+                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                serde_json::to_value(super::sweep_exec::run_sweep_chunk(
+                    &plan, index, count, ctx,
+                )?)
+                .map_err(encode)
+            }
+            JobKind::Basin => {
+                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                super::basin_exec::run_basin_chunk(&plan, index, count, ctx)
+            }
+            other => Err(JobFailure::Failed {
+                title: "Not splittable".into(),
+                detail: format!("{} jobs are not split into chunks", other.as_str()),
+            }),
+        }
+    }
+
+    fn assemble(
+        &self,
+        kind: JobKind,
+        request: &Value,
+        parts: Vec<Value>,
+        _ctx: &JobContext,
+    ) -> Result<Value, JobFailure> {
+        let bad = |e: ApiError| JobFailure::Failed {
+            title: "Invalid stored request".into(),
+            detail: e.to_string(),
+        };
+        let encode = |e: serde_json::Error| JobFailure::Failed {
+            title: "Result encoding".into(),
+            detail: e.to_string(),
+        };
+        match kind {
+            JobKind::Sweep => {
+                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                let parts = parts
+                    .into_iter()
+                    .map(serde_json::from_value)
+                    .collect::<Result<Vec<Vec<SweepPointDto>>, _>>()
+                    .map_err(encode)?;
+                serde_json::to_value(super::sweep_exec::assemble_sweep(&plan, parts)?)
+                    .map_err(encode)
+            }
+            JobKind::Basin => {
+                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
+                    .map_err(bad)?;
+                serde_json::to_value(super::basin_exec::assemble_basin(&plan, &parts)?)
+                    .map_err(encode)
+            }
+            other => Err(JobFailure::Failed {
+                title: "Not splittable".into(),
+                detail: format!("{} jobs are not split into chunks", other.as_str()),
+            }),
+        }
+    }
 }

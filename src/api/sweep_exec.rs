@@ -5,7 +5,9 @@ use super::exec::{analysis_failure, common_model};
 use super::exec::{check_parameter, CtxProgress};
 use super::model_dto::{ModelDto, TouchdownDto};
 use super::types::*;
-use crate::analysis::sweep::{run_sweep, Axis, Mode, PointOutcome};
+use crate::analysis::sweep::{
+    points_per_unit, run_sweep, run_sweep_part, sweep_units, Axis, Mode, PointOutcome, SweepPoint,
+};
 use crate::jobs::{JobContext, JobFailure};
 use crate::model::{Params, SimOptions, Touchdown};
 
@@ -161,6 +163,129 @@ pub fn plan_sweep(req: &SweepRequest) -> Result<SweepPlan, ApiError> {
     })
 }
 
+/// The units `part` of a split job: `index` of `count` nearly equal pieces of
+/// `units`.
+pub fn part(units: usize, index: u32, count: u32) -> std::ops::Range<usize> {
+    let (i, n) = (index as usize, (count as usize).max(1));
+    (i * units / n)..((i + 1) * units / n)
+}
+
+/// Into how many chunks of about `chunk_cells` points to split the sweep
+/// (`None`: it is small enough to run whole, or cannot be split: an orbit
+/// sweep splits only between rows).
+pub fn split_sweep(plan: &SweepPlan, chunk_cells: usize) -> Option<u32> {
+    let nx = plan.first.2.len();
+    let rows = plan.second.as_ref().map_or(1, |s| s.2.len());
+    let units = sweep_units(plan.mode, nx, rows);
+    let per = points_per_unit(plan.mode, nx);
+    if units * per <= chunk_cells {
+        return None;
+    }
+    let units_per_chunk = (chunk_cells / per).max(1);
+    let count = units.div_ceil(units_per_chunk);
+    (count >= 2).then(|| u32::try_from(count).ok()).flatten()
+}
+
+fn names(plan: &SweepPlan) -> Vec<String> {
+    let mut names = vec![plan.first.0.clone()];
+    if let Some((n, _, _)) = &plan.second {
+        names.push(n.clone());
+    }
+    names
+}
+
+/// Runs chunk `index` of `count`: its points, in grid order.
+pub fn run_sweep_chunk(
+    plan: &SweepPlan,
+    index: u32,
+    count: u32,
+    ctx: &JobContext,
+) -> Result<Vec<SweepPointDto>, JobFailure> {
+    let progress = CtxProgress(ctx);
+    let second = plan.second.as_ref().map(|(_, a, v)| (a, v.as_slice()));
+    let nx = plan.first.2.len();
+    let rows = plan.second.as_ref().map_or(1, |s| s.2.len());
+    let range = part(sweep_units(plan.mode, nx, rows), index, count);
+    let pts = ctx
+        .install(|| {
+            run_sweep_part(
+                &plan.params,
+                &plan.touchdown,
+                (&plan.first.1, &plan.first.2),
+                second,
+                plan.mode,
+                SimOptions::with_rtol(plan.tol),
+                range,
+                &progress,
+            )
+        })
+        .map_err(|e| analysis_failure(e, ctx))?;
+    let names = names(plan);
+    Ok(pts.into_iter().map(|p| point_dto(&names, p)).collect())
+}
+
+/// Joins the chunks' points (by index) into the sweep's result.
+pub fn assemble_sweep(
+    plan: &SweepPlan,
+    parts: Vec<Vec<SweepPointDto>>,
+) -> Result<SweepResult, JobFailure> {
+    let mut shape = vec![plan.first.2.len()];
+    if let Some((_, _, v)) = &plan.second {
+        shape.push(v.len());
+    }
+    let points: Vec<SweepPointDto> = parts.into_iter().flatten().collect();
+    let want: usize = shape.iter().product();
+    if points.len() != want {
+        return Err(JobFailure::Failed {
+            title: "Incomplete sweep".into(),
+            detail: format!("the chunks held {} of {want} points", points.len()),
+        });
+    }
+    Ok(SweepResult {
+        parameters: names(plan),
+        shape,
+        points,
+    })
+}
+
+fn point_dto(names: &[String], p: SweepPoint) -> SweepPointDto {
+    let mut z = [0.0; 4];
+    if let Some(f) = &p.fixed_point {
+        z[..f.len()].copy_from_slice(f);
+    }
+    SweepPointDto {
+        values: names
+            .iter()
+            .cloned()
+            .zip(p.values.iter().copied())
+            .collect(),
+        outcome: match &p.outcome {
+            PointOutcome::Completed => PointOutcomeDto {
+                status: "completed".into(),
+                reason: None,
+            },
+            PointOutcome::Fell(f) => PointOutcomeDto {
+                status: "fell".into(),
+                reason: Some(f.reason.code().into()),
+            },
+            PointOutcome::NoConvergence => PointOutcomeDto {
+                status: "no_convergence".into(),
+                reason: None,
+            },
+            PointOutcome::Invalid(e) => PointOutcomeDto {
+                status: "invalid".into(),
+                reason: Some(e.to_string()),
+            },
+        },
+        summary: p.summary.map(SummaryDto::from),
+        fixed_point: p
+            .fixed_point
+            .as_ref()
+            .map(|_| TouchdownDto::from_section(z, p.single_mass)),
+        max_modulus: p.max_modulus,
+    }
+}
+
 pub fn run_sweep_job(plan: &SweepPlan, ctx: &JobContext) -> Result<SweepResult, JobFailure> {
     let progress = CtxProgress(ctx);
     let second = plan.second.as_ref().map(|(_, a, v)| (a, v.as_slice()));
@@ -177,55 +302,7 @@ pub fn run_sweep_job(plan: &SweepPlan, ctx: &JobContext) -> Result<SweepResult, 
             )
         })
         .map_err(|e| analysis_failure(e, ctx))?;
-    let mut names = vec![plan.first.0.clone()];
-    let mut shape = vec![plan.first.2.len()];
-    if let Some((n, _, v)) = &plan.second {
-        names.push(n.clone());
-        shape.push(v.len());
-    }
-    let points = pts
-        .into_iter()
-        .map(|p| {
-            let mut z = [0.0; 4];
-            if let Some(f) = &p.fixed_point {
-                z[..f.len()].copy_from_slice(f);
-            }
-            SweepPointDto {
-                values: names
-                    .iter()
-                    .cloned()
-                    .zip(p.values.iter().copied())
-                    .collect(),
-                outcome: match &p.outcome {
-                    PointOutcome::Completed => PointOutcomeDto {
-                        status: "completed".into(),
-                        reason: None,
-                    },
-                    PointOutcome::Fell(f) => PointOutcomeDto {
-                        status: "fell".into(),
-                        reason: Some(f.reason.code().into()),
-                    },
-                    PointOutcome::NoConvergence => PointOutcomeDto {
-                        status: "no_convergence".into(),
-                        reason: None,
-                    },
-                    PointOutcome::Invalid(e) => PointOutcomeDto {
-                        status: "invalid".into(),
-                        reason: Some(e.to_string()),
-                    },
-                },
-                summary: p.summary.map(SummaryDto::from),
-                fixed_point: p
-                    .fixed_point
-                    .as_ref()
-                    .map(|_| TouchdownDto::from_section(z, p.single_mass)),
-                max_modulus: p.max_modulus,
-            }
-        })
-        .collect();
-    Ok(SweepResult {
-        parameters: names,
-        shape,
-        points,
-    })
+    let names = names(plan);
+    let points = pts.into_iter().map(|p| point_dto(&names, p)).collect();
+    assemble_sweep(plan, vec![points])
 }

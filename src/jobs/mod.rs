@@ -9,8 +9,14 @@
 mod store;
 mod system;
 
-pub use store::{JobStore, ListFilter, SqliteStore, StoreError};
-pub use system::{Executor, JobContext, JobFailure, JobSystem, Settings, SubmitError};
+pub use store::{
+    now_ms, Beat, ChunkCounts, ChunkTask, JobStore, Lease, ListFilter, PgStore, SqliteStore,
+    StoreError,
+};
+pub use system::{
+    default_instance_id, Executor, JobContext, JobFailure, JobSystem, Settings, SubmitError,
+    HEARTBEAT,
+};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;

@@ -171,6 +171,7 @@ pub fn spawn_app_in(data_dir: &Path, args: &[&str]) -> App {
         .arg("127.0.0.1:0")
         .arg("--data-dir")
         .arg(data_dir)
+        .args(store_args(data_dir))
         .args(args)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
@@ -223,5 +224,114 @@ pub fn wait_terminal(addr: SocketAddr, id: &str, limit: Duration) -> serde_json:
             panic!("job {id} not finished after {limit:?}: {j}");
         }
         std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Whether the store-backed tests run against PostgreSQL
+/// (`BIANDAN_TEST_STORE=postgres`; `.ci/run` runs the API suites both ways).
+pub fn store_is_postgres() -> bool {
+    std::env::var("BIANDAN_TEST_STORE").is_ok_and(|s| s == "postgres")
+}
+
+/// A PostgreSQL server for the tests: `BIANDAN_TEST_PG_URL` (an admin URL, as
+/// `.ci/run` sets), or else a throwaway server started here from Debian's
+/// `postgresql` package (data under the target dir, port 54331, left running
+/// for the next test binary).
+pub fn pg_admin_url() -> String {
+    static URL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    URL.get_or_init(|| {
+        if let Ok(u) = std::env::var("BIANDAN_TEST_PG_URL") {
+            return u;
+        }
+        let bin = std::fs::read_dir("/usr/lib/postgresql")
+            .ok()
+            .and_then(|d| d.filter_map(|e| e.ok()).map(|e| e.path().join("bin")).find(|b| b.join("initdb").exists()))
+            .unwrap_or_else(|| panic!("no PostgreSQL: set BIANDAN_TEST_PG_URL, or install Debian's postgresql package (bash .ci/run does)"));
+        let data = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pg");
+        let port = 54331;
+        let root = Command::new("id").arg("-u").output().map(|o| o.stdout.starts_with(b"0")).unwrap_or(false);
+        let run = |prog: &str, args: &[&str]| {
+            let mut c = if root {
+                let mut c = Command::new("runuser");
+                c.args(["-u", "postgres", "--"]).arg(bin.join(prog));
+                c
+            } else {
+                Command::new(bin.join(prog))
+            };
+            c.args(args).stdout(Stdio::null()).stderr(Stdio::null()).status()
+        };
+        let d = data.to_str().unwrap();
+        if !data.join("PG_VERSION").exists() {
+            std::fs::create_dir_all(&data).unwrap();
+            if root {
+                let _ = Command::new("chown").args(["-R", "postgres", d]).status();
+            }
+            run("initdb", &["-D", d, "-A", "trust", "-U", "postgres"]).unwrap();
+        }
+        let up = run("pg_ctl", &["-D", d, "status"]).map(|s| s.success()).unwrap_or(false);
+        if !up {
+            let opts = format!("-p {port} -k {d} -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=400");
+            let log = format!("{d}/log");
+            let ok = run("pg_ctl", &["-D", d, "-l", &log, "-w", "-o", &opts, "start"]).map(|s| s.success()).unwrap_or(false);
+            assert!(ok, "cannot start the throwaway PostgreSQL in {d} (see {log})");
+        }
+        format!("postgres://postgres@127.0.0.1:{port}/postgres")
+    })
+    .clone()
+}
+
+/// The URL of a database named after `key` (created when missing): the same key
+/// gives the same database, so a restarted server finds its jobs.
+pub fn pg_database(key: &str) -> String {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    key.hash(&mut h);
+    let name = format!("biandan_test_{:016x}", h.finish());
+    let admin = pg_admin_url();
+    let n = name.clone();
+    let a = admin.clone();
+    std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            use sqlx::Connection;
+            let mut c = sqlx::PgConnection::connect(&a)
+                .await
+                .expect("connect to the test PostgreSQL");
+            let exists: Option<i32> =
+                sqlx::query_scalar("SELECT 1 FROM pg_database WHERE datname = $1")
+                    .bind(&n)
+                    .fetch_optional(&mut c)
+                    .await
+                    .unwrap();
+            if exists.is_none() {
+                sqlx::raw_sql(sqlx::AssertSqlSafe(format!("CREATE DATABASE {n}")))
+                    .execute(&mut c)
+                    .await
+                    .unwrap();
+            }
+        })
+    })
+    .join()
+    .unwrap();
+    let base = admin.rsplit_once('/').map(|(b, _)| b).unwrap_or(&admin);
+    format!("{base}/{name}")
+}
+
+/// Extra server arguments for the chosen store: with PostgreSQL a database
+/// named after the data directory, and 3 s leases (a killed server's jobs are
+/// taken back by its successor, which has a new instance id, after the lease).
+pub fn store_args(data_dir: &Path) -> Vec<String> {
+    if store_is_postgres() {
+        vec![
+            "--database-url".into(),
+            pg_database(&data_dir.display().to_string()),
+            "--lease-seconds".into(),
+            "3".into(),
+        ]
+    } else {
+        vec![]
     }
 }
