@@ -1414,3 +1414,67 @@ async fn hip_torque_laws_reject_the_other_laws_fields() {
     assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(out.json()["errors"][0]["field"], "model.hip_torque");
 }
+
+/// Runs `body` on `path` with chunks of `chunk_cells` cells; returns the result
+/// and how many chunks were computed.
+async fn result_with_chunks(path: &str, body: &str, chunk_cells: usize) -> (Value, u64) {
+    let (app, jobs) = app_with(
+        Settings {
+            workers: 2,
+            chunk_cells,
+            ..Settings::default()
+        },
+        HttpSettings::default(),
+    )
+    .await;
+    let out = call(&app, waiting(path, body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let job = out.json();
+    let chunks = jobs
+        .store()
+        .chunk_owners(job["id"].as_str().unwrap())
+        .await
+        .unwrap()
+        .iter()
+        .map(|(_, n)| n)
+        .sum();
+    (job["result"].clone(), chunks)
+}
+
+#[tokio::test]
+async fn a_sweep_or_basin_split_into_chunks_gives_exactly_the_unsplit_result() {
+    let cases = [
+        (
+            "/v1/sweeps",
+            r#"{"model": {"preset": "ch4-energetics"}, "parameter": "suspension_stiffness",
+                "range": {"start": 1000, "stop": 15000, "count": 9},
+                "second": {"parameter": "suspension_damping", "range": {"start": 1, "stop": 200, "count": 7}},
+                "transient_strides": 6, "measure_strides": 2}"#,
+        ),
+        (
+            "/v1/sweeps",
+            r#"{"model": {"preset": "ch4-energetics"}, "parameter": "suspension_stiffness",
+                "range": {"start": 2000, "stop": 9000, "count": 6},
+                "second": {"parameter": "suspension_damping", "range": {"start": 50, "stop": 150, "count": 5}},
+                "mode": "orbit", "transient_strides": 20}"#,
+        ),
+        (
+            "/v1/basins",
+            r#"{"model": {"suspension_damping": 100}, "x": {"field": "speed", "range": {"start": 2, "stop": 4}},
+                "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [9, 7], "strides": 80}"#,
+        ),
+    ];
+    // 16 cells a chunk: 4 chunks of points, 3 of orbit rows (two rows of 6 each), 4 of basin cells
+    for ((path, body), want) in cases.into_iter().zip([4, 3, 4]) {
+        let (whole, none) = result_with_chunks(path, body, 40_000).await;
+        let (split, chunks) = result_with_chunks(path, body, 16).await;
+        assert_eq!((none, chunks), (0, want), "{path} {body}");
+        assert!(whole.is_object(), "{whole}");
+        assert_eq!(split, whole, "{path} {body}");
+    }
+}

@@ -171,7 +171,11 @@ pub fn spawn_app_in(data_dir: &Path, args: &[&str]) -> App {
         .arg("127.0.0.1:0")
         .arg("--data-dir")
         .arg(data_dir)
-        .args(store_args(data_dir))
+        .args(if args.contains(&"--database-url") {
+            vec![]
+        } else {
+            store_args(data_dir)
+        })
         .args(args)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
