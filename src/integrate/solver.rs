@@ -423,37 +423,32 @@ impl<const N: usize> Solver<N> {
     /// The dense-output state at `t` within the last accepted step
     /// `[t_prev, t]` (extrapolates, less accurately, outside it).
     pub fn dense<S: OdeSystem<N>>(&mut self, sys: &S, t: f64) -> [f64; N] {
-        if self.h_last == 0.0 {
-            return self.y;
-        }
-        if t == self.t {
+        if self.h_last == 0.0 || t == self.t {
             return self.y;
         }
         self.prepare_dense(sys);
-        let x = (t - self.t0) / self.h_last;
-        let x1 = 1.0 - x;
-        let d = &self.dense;
-        let mut out = [0.0; N];
-        match self.opts.method {
-            Method::Dopri5 => {
-                for i in 0..N {
-                    out[i] =
-                        d[0][i] + x * (d[1][i] + x1 * (d[2][i] + x * (d[3][i] + x1 * d[4][i])));
-                }
-            }
-            Method::Dop853 => {
-                for i in 0..N {
-                    let p = d[5][i] + x * d[6][i];
-                    let p = d[4][i] + x1 * p;
-                    let p = d[3][i] + x * p;
-                    let p = d[2][i] + x1 * p;
-                    let p = d[1][i] + x * p;
-                    let p = d[0][i] + x1 * p;
-                    out[i] = self.y0[i] + x * p;
-                }
-            }
+        self.view().state(t)
+    }
+
+    /// The dense output of the last accepted step, prepared (for evaluating
+    /// several times, or single components).
+    pub fn dense_view<S: OdeSystem<N>>(&mut self, sys: &S) -> DenseView<'_, N> {
+        if self.h_last != 0.0 {
+            self.prepare_dense(sys);
         }
-        out
+        self.view()
+    }
+
+    fn view(&self) -> DenseView<'_, N> {
+        DenseView {
+            method: self.opts.method,
+            t0: self.t0,
+            t1: self.t,
+            h: self.h_last,
+            y0: &self.y0,
+            y1: &self.y,
+            d: &self.dense,
+        }
     }
 
     /// Locates a zero of `g(t, y(t))` inside the last step by the Illinois method
@@ -481,13 +476,27 @@ impl<const N: usize> Solver<N> {
         t_tol: f64,
         mut g: G,
     ) -> (f64, [f64; N]) {
+        self.locate_by(sys, g0, g1, t_tol, |d, t| g(t, &d.state(t)))
+    }
+
+    /// As [`Solver::locate_within`], with `g` evaluating the dense output itself
+    /// (`g(view, t)`): an event function of one component reads only that
+    /// component ([`DenseView::component`]), an eighth of a full state.
+    pub fn locate_by<S: OdeSystem<N>, G: FnMut(&DenseView<'_, N>, f64) -> f64>(
+        &mut self,
+        sys: &S,
+        g0: f64,
+        g1: f64,
+        t_tol: f64,
+        mut g: G,
+    ) -> (f64, [f64; N]) {
         let (mut a, mut b) = (self.t0, self.t);
         let (mut ga, mut gb) = (g0, g1);
         if gb == 0.0 {
             return (b, self.y);
         }
+        let view = self.dense_view(sys);
         let mut side = 0i8;
-        let mut best = (b, self.y);
         for _ in 0..ROOT_MAX_ITER {
             let tol = (4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300)).max(t_tol);
             if (b - a).abs() <= tol {
@@ -497,17 +506,14 @@ impl<const N: usize> Solver<N> {
             if !(c > a.min(b) && c < a.max(b)) {
                 c = 0.5 * (a + b);
             }
-            let yc = self.dense(sys, c);
-            let gc = g(c, &yc);
+            let gc = g(&view, c);
             if gc == 0.0 || !gc.is_finite() {
-                best = (c, yc);
-                return best;
+                return (c, view.state(c));
             }
             if (gc > 0.0) == (gb > 0.0) {
                 // c replaces b; a stays
                 b = c;
                 gb = gc;
-                best = (c, yc);
                 if side == 1 {
                     ga *= 0.5;
                 }
@@ -522,10 +528,64 @@ impl<const N: usize> Solver<N> {
             }
         }
         // the end of the bracket on the far side of the root (g has crossed)
-        if best.0 != b {
-            best = (b, self.dense(sys, b));
+        (b, view.state(b))
+    }
+}
+
+/// The dense output of one accepted step `[t0, t1]`, ready to evaluate.
+#[derive(Clone, Copy)]
+pub struct DenseView<'a, const N: usize> {
+    method: Method,
+    t0: f64,
+    t1: f64,
+    h: f64,
+    y0: &'a [f64; N],
+    y1: &'a [f64; N],
+    d: &'a [[f64; N]; 7],
+}
+
+impl<const N: usize> DenseView<'_, N> {
+    /// The state at `t` (extrapolated, less accurately, outside the step).
+    #[inline]
+    pub fn state(&self, t: f64) -> [f64; N] {
+        let mut out = *self.y1;
+        if self.h == 0.0 || t == self.t1 {
+            return out;
         }
-        best
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.eval(t, i);
+        }
+        out
+    }
+
+    /// Component `i` of the state at `t`.
+    #[inline]
+    pub fn component(&self, t: f64, i: usize) -> f64 {
+        if self.h == 0.0 || t == self.t1 {
+            return self.y1[i];
+        }
+        self.eval(t, i)
+    }
+
+    #[inline(always)]
+    fn eval(&self, t: f64, i: usize) -> f64 {
+        let x = (t - self.t0) / self.h;
+        let x1 = 1.0 - x;
+        let d = self.d;
+        match self.method {
+            Method::Dopri5 => {
+                d[0][i] + x * (d[1][i] + x1 * (d[2][i] + x * (d[3][i] + x1 * d[4][i])))
+            }
+            Method::Dop853 => {
+                let p = d[5][i] + x * d[6][i];
+                let p = d[4][i] + x1 * p;
+                let p = d[3][i] + x * p;
+                let p = d[2][i] + x1 * p;
+                let p = d[1][i] + x * p;
+                let p = d[0][i] + x1 * p;
+                self.y0[i] + x * p
+            }
+        }
     }
 }
 

@@ -21,7 +21,7 @@ use super::dynamics::{
     load_force, stance_forces, Dynamics, Phase, State, DIM, Q, VX, VY, VYU, W, X, Y, YU,
 };
 use super::params::{ParamError, Params, Touchdown};
-use crate::integrate::{Direction, IntegrateError, Method, Options, Solver};
+use crate::integrate::{DenseView, Direction, IntegrateError, Method, Options, Solver};
 
 /// Simulation settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -571,7 +571,7 @@ impl Simulation {
                 }
                 let (t, s) = self
                     .solver
-                    .locate(sys, g0[i], g1[i], |t, s| event_value(sys, t, s, i));
+                    .locate_by(sys, g0[i], g1[i], 0.0, |d, t| event_at(sys, d, t, i));
                 if kind == Kind::Apex && s[Y] >= y_td {
                     acc.see(sys, &s);
                     continue;
@@ -589,11 +589,11 @@ impl Simulation {
                 }
                 // an extremum's value is flat in time to first order: EXTREMUM_T_TOL
                 // (1e-6 s) puts its error near 1e-12 of the value
-                let (t, s) =
-                    self.solver
-                        .locate_within(sys, g0[i], g1[i], EXTREMUM_T_TOL, |t, s| {
-                            event_value(sys, t, s, i)
-                        });
+                let (t, s) = self
+                    .solver
+                    .locate_by(sys, g0[i], g1[i], EXTREMUM_T_TOL, |d, t| {
+                        event_at(sys, d, t, i)
+                    });
                 if t <= t_end {
                     acc.see(sys, &s);
                 }
@@ -639,13 +639,30 @@ impl Simulation {
     }
 }
 
-/// Event function `i` of the current phase at an interpolated state.
-fn event_value(sys: &Dynamics, t: f64, s: &State, i: usize) -> f64 {
-    let mut ds = [0.0; DIM];
-    crate::integrate::OdeSystem::rhs(sys, t, s, &mut ds);
-    let mut g = [0.0; N_EVENTS];
-    events(sys, s, &ds, &mut g);
-    g[i]
+/// Event function `i` of the current phase (as [`events`]) on the dense output
+/// at `t`, computing only what that one needs: a single component for the
+/// state events, the stance forces for lift-off, the right-hand side only for
+/// the load force's rate.
+#[inline]
+fn event_at(sys: &Dynamics, d: &DenseView<'_, DIM>, t: f64, i: usize) -> f64 {
+    let p = &sys.p;
+    let two = !p.single_mass();
+    match (sys.phase, i) {
+        (Phase::Stance { foot_x }, 0) => stance_forces(p, foot_x, &d.state(t)).vertical_grf(),
+        (Phase::Stance { .. }, 1) => d.component(t, Y),
+        (Phase::Stance { .. }, 2) => d.component(t, VX),
+        (Phase::Stance { .. }, 3) | (Phase::Flight, 1) => d.component(t, VY),
+        (Phase::Stance { .. }, 4) | (Phase::Flight, 2) if two => d.component(t, VYU),
+        (Phase::Flight, 0) => d.component(t, Y) - sys.touchdown_height,
+        (Phase::Stance { .. }, 5) | (Phase::Flight, 3) if two => {
+            // as in `events`
+            let s = d.state(t);
+            let mut ds = [0.0; DIM];
+            crate::integrate::OdeSystem::rhs(sys, t, &s, &mut ds);
+            -(p.suspension_stiffness * (s[VYU] - s[VY]) + p.suspension_damping * (ds[VYU] - ds[VY]))
+        }
+        _ => 0.0,
+    }
 }
 
 /// Runs up to `strides` strides, calling `each` after every completed one; stops
