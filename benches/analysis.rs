@@ -17,6 +17,7 @@ fn continuation_300(c: &mut Criterion) {
         step: (3000.0 - 25.0) / 300.0,
         tol: 1e-9,
         max_points: 1300,
+        from_seed: false,
     };
     let mut g = c.benchmark_group("analysis");
     g.sample_size(10);

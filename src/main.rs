@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context};
 use biandan::api::{self, AppState, HttpSettings};
-use biandan::jobs::{JobStore, JobSystem, PgStore, Settings, SqliteStore};
+use biandan::jobs::{open_store, JobSystem, Settings};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -204,18 +204,9 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         .build()
         .context("cannot start the runtime")?;
     rt.block_on(async move {
-        let (store, where_): (Arc<dyn JobStore>, String) = match &args.database_url {
-            Some(url) => (
-                Arc::new(PgStore::connect(url).await.context("cannot connect to the PostgreSQL store")?),
-                "postgresql".into(),
-            ),
-            None => (
-                Arc::new(SqliteStore::open(&args.data_dir).await.with_context(|| {
-                    format!("cannot open the store in {}", args.data_dir.display())
-                })?),
-                args.data_dir.display().to_string(),
-            ),
-        };
+        let (store, where_) = open_store(args.database_url.as_deref(), &args.data_dir)
+            .await
+            .context("cannot open the store")?;
         let jobs = JobSystem::start(store, Arc::new(api::exec::CoreExecutor), settings.clone()).await?;
         let app = api::app(AppState::new(jobs.clone()), &http);
         let listener = tokio::net::TcpListener::bind(args.listen)
@@ -228,7 +219,7 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         let grace = settings.shutdown_grace;
         let j = jobs.clone();
         api::server::serve(listener, app, async move {
-            shutdown_signal().await;
+            api::server::shutdown_signal().await;
             tracing::info!("shutting down: new jobs are refused, running jobs get {} s", grace.as_secs());
             tokio::spawn(async move {
                 tokio::time::sleep(grace + Duration::from_secs(2)).await;
@@ -242,22 +233,4 @@ fn serve(args: ServeArgs) -> anyhow::Result<()> {
         tracing::info!("stopped");
         Ok(())
     })
-}
-
-async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! { _ = ctrl_c => {}, _ = term => {} }
 }

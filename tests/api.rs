@@ -695,6 +695,53 @@ async fn continuation_jobs_return_branches_folds_and_gaps() {
 }
 
 #[tokio::test]
+async fn continuations_follow_seeds_and_say_which_branch_came_from_which() {
+    let app = app().await;
+    let body = r#"{"model": {"preset": "ch5-stability", "suspension_damping": 25},
+                   "parameter": "suspension_stiffness", "range": {"start": 8000, "stop": 10000}, "step": 200,
+                   "seeds": [{"value": 9000, "initial": {"speed": 3.85, "angle_deg": 6.7, "load_height": 0.898, "load_velocity": -1.84}}]}"#;
+    let out = call(&app, waiting("/v1/continuations", body)).await;
+    assert_eq!(
+        out.status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&out.body)
+    );
+    let job = out.json();
+    assert_eq!(job["request"]["seeds"][0]["value"], 9000.0);
+    let branches = job["result"]["branches"].as_array().unwrap();
+    // branches found from `initial` (if any) come first, then the seeds'
+    let first_seeded = branches.iter().position(|b| b["seed"] == 0).unwrap();
+    assert!(branches[..first_seeded].iter().all(|b| b["seed"].is_null()));
+    let seeded: Vec<&Value> = branches.iter().filter(|b| b["seed"] == 0).collect();
+    assert_eq!(seeded.len(), 2, "one toward each end");
+    for b in seeded {
+        let pts = b["points"].as_array().unwrap();
+        assert!(pts.len() > 3);
+        // the seeded gait is the unstable one (δ ≈ 7°), not the stable main gait (δ ≈ 13°)
+        assert!(
+            pts.iter()
+                .all(|p| p["stable"] == false
+                    && p["fixed_point"]["angle_deg"].as_f64().unwrap() < 9.0)
+        );
+    }
+    for (seeds, field) in [
+        (r#"[{"value": 12000, "initial": {}}]"#, "seeds[0].value"),
+        (
+            r#"[{"value": 9000, "initial": {"speed": -1}}]"#,
+            "seeds[0].initial.speed",
+        ),
+    ] {
+        let body = format!(
+            r#"{{"parameter": "suspension_stiffness", "range": {{"start": 8000, "stop": 10000}}, "step": 200, "seeds": {seeds}}}"#
+        );
+        let out = call(&app, post_json("/v1/continuations", &body)).await;
+        assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
+    }
+}
+
+#[tokio::test]
 async fn pole_designs_give_the_region_the_verdict_and_a_plot() {
     let app = app().await;
     let body = r#"{"load_mass": 15, "carrier_height": 1.6, "species": "kao_zhu",

@@ -149,6 +149,7 @@ fn single_mass_torque_continuation() -> continuation::Continuation {
         step: 2.0,
         tol: 1e-9,
         max_points: 2000,
+        from_seed: false,
     };
     continue_branches(
         &p,
@@ -213,6 +214,7 @@ fn resonance_every_stiffness_has_a_gait_or_a_stated_reason() {
         step: 50.0,
         tol: 1e-9,
         max_points: 1000,
+        from_seed: false,
     };
     let r = continue_branches(
         &p,
@@ -355,4 +357,71 @@ fn chapter_5_4_1_iterating_from_the_thesis_start_finds_no_gait_below_about_195_n
             "τ = {tau}: a gait where the thesis has none"
         );
     }
+}
+
+/// The chapter 5 preset at B = 25: a second, unstable period-1 gait, found by
+/// Newton from a guess (iterating the map leaves it), continued in K both ways.
+#[test]
+fn chapter_5_has_a_second_branch_born_at_a_fold_near_k_3300_and_unstable_up_to_about_14000() {
+    use biandan::analysis::continuation::{continue_with_seeds, ContinuationOptions, Seed};
+    let base = Params {
+        suspension_damping: 25.0,
+        ..Preset::Ch5Stability.params()
+    };
+    let seed = Seed {
+        value: 9000.0,
+        touchdown: Touchdown::from_section([3.85, 6.7f64.to_radians(), 0.898, -1.84], false),
+    };
+    let c = ContinuationOptions {
+        parameter: "suspension_stiffness".into(),
+        start: 2500.0,
+        stop: 15000.0,
+        step: 100.0,
+        tol: 1e-9,
+        max_points: 2000,
+        from_seed: false,
+    };
+    let (r, seed_of) = continue_with_seeds(
+        &base,
+        SimOptions::with_rtol(1e-10),
+        &Touchdown::chapter4(),
+        &[seed],
+        &c,
+        &Silent,
+    )
+    .unwrap();
+    let seeded: Vec<usize> = (0..r.branches.len())
+        .filter(|&b| seed_of[b] == Some(0))
+        .collect();
+    assert_eq!(seeded.len(), 2, "one branch toward each end: {seed_of:?}");
+    // toward K = 15000: unstable all the way, ending (no convergence) short of 15000
+    let up = &r.branches[seeded[0]];
+    let k_end = up.last().unwrap().value;
+    assert!((13_800.0..14_800.0).contains(&k_end), "ends at {k_end}");
+    assert!(up.iter().all(|p| !p.stable), "the upper part is unstable");
+    // toward K = 2500: a fold near 3300, where it turns back and is stable for a while
+    let down = &r.branches[seeded[1]];
+    let folds: Vec<f64> = r
+        .folds
+        .iter()
+        .filter(|f| f.branch == seeded[1])
+        .map(|f| f.value)
+        .collect();
+    assert_eq!(folds.len(), 1, "{folds:?}");
+    assert!((3200.0..3450.0).contains(&folds[0]), "fold at {}", folds[0]);
+    assert!(down.iter().any(|p| p.stable), "stable beyond the fold");
+    let pds: Vec<f64> = r
+        .period_doublings
+        .iter()
+        .filter(|f| f.branch == seeded[1])
+        .map(|f| f.value)
+        .collect();
+    assert!(
+        pds.iter().any(|v| (4200.0..4700.0).contains(v)),
+        "period doubling near 4450: {pds:?}"
+    );
+    eprintln!(
+        "second branch: fold at K = {:.0}, period doubling at {pds:?}, upper end at K = {k_end:.0}",
+        folds[0]
+    );
 }

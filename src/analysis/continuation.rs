@@ -33,6 +33,10 @@ pub struct ContinuationOptions {
     pub tol: f64,
     /// Most points in all.
     pub max_points: usize,
+    /// The initial guess is a gait to follow as it is (a seed): Newton from it
+    /// without settling first (settling would leave an unstable gait), and only
+    /// its own branch is followed.
+    pub from_seed: bool,
 }
 
 /// A point on a branch.
@@ -204,6 +208,11 @@ pub fn continue_branches(
     let inside = |mu: f64| mu >= lo - 1e-9 * scale && mu <= hi + 1e-9 * scale;
     let fp_opts = FixedPointOptions {
         tol: c.tol,
+        settle_strides: if c.from_seed {
+            0
+        } else {
+            FixedPointOptions::default().settle_strides
+        },
         ..FixedPointOptions::default()
     };
 
@@ -419,8 +428,84 @@ pub fn continue_branches(
             guess = Some(last.z.clone());
         }
         out.branches.push(branch);
+        if c.from_seed {
+            break;
+        }
         // scan on beyond the furthest point reached
         mu_scan = furthest + step;
     }
     Ok(out)
+}
+
+/// A gait to continue besides the one found from the start: the parameter value
+/// and a touchdown near the gait there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Seed {
+    pub value: f64,
+    pub touchdown: Touchdown,
+}
+
+/// Scales a part's progress into its share of the whole.
+struct Share<'a> {
+    inner: &'a dyn Progress,
+    index: usize,
+    parts: usize,
+}
+
+impl Progress for Share<'_> {
+    fn report(&self, f: f64) -> bool {
+        self.inner
+            .report((self.index as f64 + f.clamp(0.0, 1.0)) / self.parts as f64)
+    }
+}
+
+/// [`continue_branches`] from `initial`, then the branch through each seed,
+/// followed from the seed's value toward `stop` and toward `start` (Newton from
+/// the seed without settling, so unstable gaits can be followed). Branches,
+/// folds and period doublings of the seeds come after those from the start;
+/// `seed_of[b]` says which seed branch `b` came from (`None`: the start).
+pub fn continue_with_seeds(
+    base: &Params,
+    opts: SimOptions,
+    initial: &Touchdown,
+    seeds: &[Seed],
+    c: &ContinuationOptions,
+    progress: &dyn Progress,
+) -> Result<(Continuation, Vec<Option<usize>>), AnalysisError> {
+    let parts = 1 + 2 * seeds.len();
+    let share = |index| Share {
+        inner: progress,
+        index,
+        parts,
+    };
+    let mut out = continue_branches(base, opts, initial, c, &share(0))?;
+    let mut seed_of = vec![None; out.branches.len()];
+    for (k, seed) in seeds.iter().enumerate() {
+        for (j, stop) in [c.stop, c.start].into_iter().enumerate() {
+            if seed.value == stop {
+                continue;
+            }
+            let cc = ContinuationOptions {
+                start: seed.value,
+                stop,
+                from_seed: true,
+                ..c.clone()
+            };
+            let r = continue_branches(base, opts, &seed.touchdown, &cc, &share(1 + 2 * k + j))?;
+            let offset = out.branches.len();
+            seed_of.extend(std::iter::repeat_n(Some(k), r.branches.len()));
+            out.branches.extend(r.branches);
+            out.folds.extend(r.folds.into_iter().map(|mut b| {
+                b.branch += offset;
+                b
+            }));
+            out.period_doublings
+                .extend(r.period_doublings.into_iter().map(|mut b| {
+                    b.branch += offset;
+                    b
+                }));
+            out.gaps.extend(r.gaps);
+        }
+    }
+    Ok((out, seed_of))
 }

@@ -5,7 +5,7 @@
 use super::error::ApiError;
 use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
 use super::types::*;
-use crate::analysis::continuation::{continue_branches, ContinuationOptions};
+use crate::analysis::continuation::{continue_with_seeds, ContinuationOptions, Seed};
 use crate::analysis::{
     find_fixed_point, AnalysisError, FixedPointOptions, JacobianMethod, Progress, ReturnMap,
     Stability,
@@ -330,6 +330,7 @@ pub fn run_fixed_point(
 pub struct ContinuationPlan {
     pub params: Params,
     pub touchdown: Touchdown,
+    pub seeds: Vec<Seed>,
     pub tol: f64,
     pub opts: ContinuationOptions,
     pub normalized: ContinuationRequest,
@@ -385,6 +386,31 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
     }
     let tol = req.tolerance.unwrap_or(1e-10);
     check_range("tolerance", tol, limits::MIN_TOLERANCE, 1e-6)?;
+    let given = req.seeds.as_deref().unwrap_or_default();
+    if given.len() > 8 {
+        return Err(ApiError::field("seeds", "at most 8 seeds"));
+    }
+    let mut seeds = Vec::with_capacity(given.len());
+    for (i, sd) in given.iter().enumerate() {
+        let v = sd.value;
+        if !(v.is_finite() && v >= a.min(b) && v <= a.max(b)) {
+            return Err(ApiError::field(
+                format!("seeds[{i}].value"),
+                "must lie in the range",
+            ));
+        }
+        params
+            .with(&req.parameter, v)
+            .map_err(|e| ApiError::field(format!("seeds[{i}].value"), e.message))?;
+        let touchdown = sd
+            .initial
+            .to_touchdown()
+            .map_err(|e| ApiError::field(format!("seeds[{i}].{}", e.field), e.message))?;
+        seeds.push(Seed {
+            value: v,
+            touchdown,
+        });
+    }
     let opts = ContinuationOptions {
         parameter: req.parameter.clone(),
         start: a,
@@ -392,6 +418,7 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
         step: req.step,
         tol: (tol * 10.0).max(1e-12),
         max_points: (4.0 * steps) as usize + 100,
+        from_seed: false,
     };
     let normalized = ContinuationRequest {
         model: Some(model.resolved(&params)),
@@ -400,10 +427,12 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
         range: req.range,
         step: req.step,
         tolerance: Some(tol),
+        seeds: req.seeds.clone().filter(|s| !s.is_empty()),
     };
     Ok(ContinuationPlan {
         params,
         touchdown,
+        seeds,
         tol,
         opts,
         normalized,
@@ -415,10 +444,11 @@ pub fn run_continuation(
     ctx: &JobContext,
 ) -> Result<ContinuationResult, JobFailure> {
     let single = plan.params.single_mass();
-    let r = continue_branches(
+    let (r, seed_of) = continue_with_seeds(
         &plan.params,
         analysis_opts(plan.tol),
         &plan.touchdown,
+        &plan.seeds,
         &plan.opts,
         &CtxProgress(ctx),
     )
@@ -438,7 +468,9 @@ pub fn run_continuation(
         branches: r
             .branches
             .iter()
-            .map(|b| BranchDto {
+            .zip(&seed_of)
+            .map(|(b, seed)| BranchDto {
+                seed: seed.map(|k| k as u32),
                 points: b
                     .iter()
                     .map(|p| BranchPointDto {

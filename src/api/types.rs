@@ -457,6 +457,23 @@ pub struct ContinuationRequest {
     /// Relative tolerance of the integrator, 1e-13–1e-6. Default 1e-10.
     #[schema(minimum = 1e-13, maximum = 1e-6)]
     pub tolerance: Option<f64>,
+    /// Gaits to follow besides the one found from `initial` (at most 8): each is
+    /// continued from its `value` toward both ends of the range. Newton starts
+    /// from the seed without settling first, so an unstable gait — which
+    /// iterating the map would leave — can be followed (e.g. chapter 5's second
+    /// branch). Each `value` must lie in the range.
+    #[schema(max_items = 8)]
+    pub seeds: Option<Vec<ContinuationSeedDto>>,
+}
+
+/// A gait to continue: the parameter value and a touchdown state near the gait.
+#[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ContinuationSeedDto {
+    /// The parameter value of the gait (within the continuation's range).
+    pub value: f64,
+    /// A touchdown state near the gait at `value`.
+    pub initial: InitialDto,
 }
 
 /// A point on a branch.
@@ -474,6 +491,9 @@ pub struct BranchPointDto {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct BranchDto {
     pub points: Vec<BranchPointDto>,
+    /// The index of the seed this branch was followed from; null: found from
+    /// `initial` (or by scanning on from it).
+    pub seed: Option<u32>,
 }
 
 /// A fold (a real multiplier through +1) or a period doubling (through −1).

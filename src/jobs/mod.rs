@@ -19,6 +19,23 @@ pub use system::{
 };
 
 use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The shared PostgreSQL store at `database_url` when given, else the embedded
+/// SQLite store in `data_dir`; with a description for the logs.
+pub async fn open_store(
+    database_url: Option<&str>,
+    data_dir: &Path,
+) -> Result<(Arc<dyn JobStore>, String), StoreError> {
+    Ok(match database_url {
+        Some(url) => (Arc::new(PgStore::connect(url).await?), "postgresql".into()),
+        None => (
+            Arc::new(SqliteStore::open(data_dir).await?),
+            data_dir.display().to_string(),
+        ),
+    })
+}
 use serde_json::Value;
 
 /// The kinds of job.

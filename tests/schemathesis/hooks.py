@@ -12,6 +12,7 @@ Every other failure stands.
 """
 
 import json
+import re
 
 import schemathesis
 
@@ -93,6 +94,11 @@ def continuations(b, f):
         return not FIELD_OK[p](r[f.split(".")[1]])
     if f == "step":
         return abs(r["stop"] - r["start"]) / b["step"] > 5000
+    m = re.fullmatch(r"seeds\[(\d+)\]\.value", f)
+    if m:
+        v = b["seeds"][int(m.group(1))]["value"]
+        lo, hi = min(r["start"], r["stop"]), max(r["start"], r["stop"])
+        return not (lo <= v <= hi) or not FIELD_OK.get(p, lambda _: True)(v)
     return False
 
 
