@@ -17,7 +17,7 @@
 //! cargo run --release --example loadgen -- --url http://127.0.0.1:8080/v1/jobs/ID \
 //!     --rate 200 --duration 30 [--method POST --body '{…}'] [--max-conns 256]
 //! ```
-//! prints one JSON object: `{"sent", "rate", "status": {"202": n, …}, "errors",
+//! prints one JSON object: `{"sent", "rate", "status": {"202": n, …}, "errors", "error_kinds",
 //! "p50_ms", "p90_ms", "p99_ms", "max_ms", "windows": [{"t", "p99_ms", "n"}…]}`
 //! (`windows`: p99 per second of the run, by scheduled time).
 
@@ -85,7 +85,15 @@ fn parse_args() -> Result<Args, String> {
 struct Conn {
     stream: TcpStream,
     buf: Vec<u8>,
+    /// When its last answer ended (for [`MAX_IDLE`]).
+    idle_since: Instant,
 }
+
+/// A pooled keep-alive connection idle longer than this is dropped, not reused:
+/// the server closes connections that send no request for 20 s (its header-read
+/// timeout), and a request written into a connection the server is closing
+/// fails with no answer — a client-side race, not an answer of the server.
+const MAX_IDLE: Duration = Duration::from_secs(5);
 
 impl Conn {
     async fn open(host: &str) -> std::io::Result<Conn> {
@@ -94,6 +102,7 @@ impl Conn {
         Ok(Conn {
             stream,
             buf: Vec::with_capacity(16 * 1024),
+            idle_since: Instant::now(),
         })
     }
 
@@ -155,6 +164,8 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 struct Results {
     status: BTreeMap<u16, u64>,
     errors: u64,
+    /// `io::ErrorKind` → count.
+    error_kinds: BTreeMap<String, u64>,
     /// (scheduled offset s, latency ms)
     samples: Vec<(f64, f64)>,
 }
@@ -207,7 +218,11 @@ async fn main() {
             let Ok(_slot) = open.acquire().await else {
                 return;
             };
-            let conn = idle.lock().expect("idle").pop();
+            let conn = {
+                let mut pool = idle.lock().expect("idle");
+                pool.retain(|c| c.idle_since.elapsed() < MAX_IDLE);
+                pool.pop()
+            };
             let conn = match conn {
                 Some(c) => Ok(c),
                 None => Conn::open(&host).await,
@@ -216,6 +231,7 @@ async fn main() {
                 Ok(mut c) => match c.round_trip(&req).await {
                     Ok((status, close)) => {
                         if !close {
+                            c.idle_since = Instant::now();
                             idle.lock().expect("idle").push(c);
                         }
                         Ok(status)
@@ -228,7 +244,10 @@ async fn main() {
             let mut r = results.lock().expect("results");
             match outcome {
                 Ok(s) => *r.status.entry(s).or_default() += 1,
-                Err(_) => r.errors += 1,
+                Err(e) => {
+                    r.errors += 1;
+                    *r.error_kinds.entry(format!("{:?}", e.kind())).or_default() += 1;
+                }
             }
             r.samples.push(((due - start).as_secs_f64(), latency_ms));
         });
@@ -263,11 +282,17 @@ async fn main() {
         .iter()
         .map(|(k, v)| format!("\"{k}\": {v}"))
         .collect();
+    let kinds: Vec<String> = r
+        .error_kinds
+        .iter()
+        .map(|(k, v)| format!("\"{k}\": {v}"))
+        .collect();
     println!(
-        "{{\"sent\": {total}, \"rate\": {:.1}, \"elapsed_s\": {elapsed:.3}, \"status\": {{{}}}, \"errors\": {}, \"p50_ms\": {:.3}, \"p90_ms\": {:.3}, \"p99_ms\": {:.3}, \"max_ms\": {:.3}, \"windows\": [{}]}}",
+        "{{\"sent\": {total}, \"rate\": {:.1}, \"elapsed_s\": {elapsed:.3}, \"status\": {{{}}}, \"errors\": {}, \"error_kinds\": {{{}}}, \"p50_ms\": {:.3}, \"p90_ms\": {:.3}, \"p99_ms\": {:.3}, \"max_ms\": {:.3}, \"windows\": [{}]}}",
         total as f64 / args.duration,
         status.join(", "),
         r.errors,
+        kinds.join(", "),
         percentile(&all, 0.5),
         percentile(&all, 0.9),
         percentile(&all, 0.99),

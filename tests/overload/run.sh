@@ -81,6 +81,11 @@ echo "== idle GET /v1/jobs/{id}, 100/s for 5 s"
 "$loadgen" --url "$base/v1/jobs/$id" --rate 100 --duration 5 >"$data/idle.json"
 rss0=$(rss)
 
+# The saturated throughput depends on the offered load (rejecting a POST costs
+# less than the warm-up's 2× flood), so the capacity measured there can be low:
+# when the jobs served during the overload show that the offered rate was under
+# 145 % of them, the overload runs again at 1.5 × that rate (at most twice more).
+for attempt in 1 2 3; do
 echo "== overload: POST at $rate/s and GET at 100/s for 30 s"
 t2=$(date +%s.%N)
 "$loadgen" --url "$base/v1/sweeps" --method POST --body "$job" --rate "$rate" --duration 30 >"$data/post.json" &
@@ -103,10 +108,16 @@ rss1=$(rss)
 drain
 served=$(finished_per_s "$(python3 -c "print($t2 + 2)")" "$t3")
 echo "served during the overload: $served jobs/s; offered $rate POST/s ($(python3 -c "print(round(100 * $rate / $served))") % of it)"
+if python3 -c "import sys; sys.exit(0 if $rate >= 1.45 * $served else 1)" || [ "$attempt" = 3 ]; then
+  break
+fi
+rate=$(python3 -c "print(round(1.5 * $served, 1))")
+echo "   under 145 %: again at $rate POST/s"
+done
 
-python3 - "$data" "$capacity" "$rate" "$rss0" "$rssmax" "$rss1" "$rss_fresh_max" <<'PY'
+python3 - "$data" "$served" "$rate" "$rss0" "$rssmax" "$rss1" "$rss_fresh_max" <<'PY'
 import json, sys
-d, capacity, rate, rss0, rssmax, rss1, rss_warm = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), *map(int, sys.argv[4:])
+d, served, rate, rss0, rssmax, rss1, rss_warm = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), *map(int, sys.argv[4:])
 load = lambda n: json.load(open(f"{d}/{n}.json"))
 idle, post, get, after = load("idle"), load("post"), load("get"), load("after")
 normal = max(2 * idle["p99_ms"], idle["p99_ms"] + 5)
@@ -117,12 +128,14 @@ print("after GET p99 per second:", [w["p99_ms"] for w in after["windows"]], f"(n
 growth = (rssmax - rss0) / rss0
 print(f"RSS: {rss_warm} kB after the warm-up, {rss0} kB before the 30 s, {rssmax} kB at most, {rss1} kB after: growth {100 * growth:.1f} %")
 fails = []
+if rate < 1.45 * served:
+    fails.append(f"offered {rate} POST/s, under 145 % of the {served} jobs/s served: not 150 % of capacity")
 if set(post["status"]) - {"202", "503"} or post["errors"]:
-    fails.append(f"POST answers other than 202/503: {post['status']}, errors {post['errors']}")
+    fails.append(f"POST answers other than 202/503: {post['status']}, errors {post['errors']} {post.get('error_kinds')}")
 if "503" not in post["status"]:
     fails.append("the queue never filled (no 503): not an overload")
 if set(get["status"]) - {"200"} or get["errors"]:
-    fails.append("GET answers other than 200")
+    fails.append(f"GET answers other than 200: {get['status']}, errors {get['errors']} {get.get('error_kinds')}")
 if get["p99_ms"] >= 50:
     fails.append(f"GET p99 {get['p99_ms']:.2f} ms ≥ 50 ms")
 if growth >= 0.10:
