@@ -425,3 +425,34 @@ fn chapter_5_has_a_second_branch_born_at_a_fold_near_k_3300_and_unstable_up_to_a
         folds[0]
     );
 }
+
+/// At τ = 195 N·m the period-2 gait of §5.4.1 is so close to falling that a
+/// central-difference perturbation of it falls; its multipliers then come from
+/// the exact Jacobian instead of being lost.
+#[test]
+fn a_gait_close_to_falling_still_gets_its_multipliers() {
+    let p = Params {
+        body_mass: 85.0,
+        load_mass: 0.0,
+        hip_torque: HipTorque::Constant { torque: 195.0 },
+        ..Preset::Ch4Energetics.params()
+    };
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
+    let run = |jacobian| {
+        let opts = FixedPointOptions {
+            settle_strides: 2000,
+            jacobian,
+            ..FixedPointOptions::default()
+        };
+        find_fixed_point(&map, &Touchdown::chapter4().resolve(&p), &opts, &Silent).unwrap()
+    };
+    let central = run(JacobianMethod::Central);
+    let exact = run(JacobianMethod::Variational);
+    assert!(central.converged && central.period == 2);
+    assert!(
+        central.max_modulus.is_finite() && central.max_modulus < 1.0,
+        "max |λ| = {}",
+        central.max_modulus
+    );
+    assert!((central.max_modulus - exact.max_modulus).abs() < 1e-9);
+}

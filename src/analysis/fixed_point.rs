@@ -20,7 +20,9 @@ use nalgebra::DMatrix;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum JacobianMethod {
     /// Central differences, step `∛rtol · max(|zᵢ|, 1)` (balances truncation
-    /// `O(h²)` against integration error `O(rtol/h)`).
+    /// `O(h²)` against integration error `O(rtol/h)`); the exact (variational)
+    /// Jacobian instead when a perturbed orbit falls, as it can for a gait close
+    /// to falling.
     #[default]
     Central,
     /// The thesis's forward difference: perturbation 0.01 in the table's units
@@ -160,8 +162,12 @@ pub fn jacobian(
                 let mut zm = z.to_vec();
                 zp[c] += h;
                 zm[c] -= h;
-                let (fp, _) = map.iterate(&zp, k)?;
-                let (fm, _) = map.iterate(&zm, k)?;
+                let (fp, fm) = match (map.iterate(&zp, k), map.iterate(&zm, k)) {
+                    (Ok((fp, _)), Ok((fm, _))) => (fp, fm),
+                    // a perturbed orbit fell (the gait is close to falling): the
+                    // exact Jacobian needs no perturbation
+                    _ => return super::monodromy::monodromy(map, z, k),
+                };
                 for r in 0..n {
                     j[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
                 }
