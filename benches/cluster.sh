@@ -18,14 +18,14 @@ SWEEP='{"model": {"preset": "ch4-energetics"}, "parameter": "suspension_stiffnes
   "second": {"parameter": "suspension_damping", "range": {"start": 1, "stop": 200, "count": 200}},
   "transient_strides": 20, "measure_strides": 5}'
 tmp=$(mktemp -d)
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$tmp"; }
+# servers are started inside $(…), a subshell: their pids go to a file
+cleanup() { stop_all; rm -rf "$tmp"; }
 trap cleanup EXIT
 
 start() { # name args... → prints the address
   local name=$1; shift
   "$BIN" serve --listen 127.0.0.1:0 --data-dir "$tmp/$name" "$@" >"$tmp/$name.out" 2>"$tmp/$name.err" &
-  pids+=($!)
+  echo $! >>"$tmp/pids"
   for _ in $(seq 200); do
     if grep -q "listening on" "$tmp/$name.out" 2>/dev/null; then
       sed -n 's/^listening on http:\/\///p' "$tmp/$name.out"; return
@@ -59,7 +59,14 @@ print(f"{label}: {dt:.2f} s ({len(j['result']['points'])} points)")
 PY
 }
 
-stop_all() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; wait "$p" 2>/dev/null || true; done; pids=(); }
+stop_all() {
+  [ -f "$tmp/pids" ] || return 0
+  while read -r p; do
+    kill "$p" 2>/dev/null || true
+    while kill -0 "$p" 2>/dev/null; do sleep 0.05; done
+  done <"$tmp/pids"
+  rm -f "$tmp/pids"
+}
 
 echo "machine: $(nproc) cores; $("$BIN" --version)"
 a=$(start whole --workers 2 --chunk-cells 40000); run "1 instance, SQLite, 2 workers, not split" "$a"; stop_all
