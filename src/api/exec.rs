@@ -528,6 +528,37 @@ fn to_value<T: serde::Serialize>(v: &T) -> Result<Value, ApiError> {
     serde_json::to_value(v).map_err(|e| ApiError::Internal(e.to_string()))
 }
 
+/// A stored request that no longer validates (a job from another version).
+fn stored(e: ApiError) -> JobFailure {
+    JobFailure::Failed {
+        title: "Invalid stored request".into(),
+        detail: e.to_string(),
+    }
+}
+
+/// A result that could not be turned into JSON (or a chunk's back from it).
+fn encoding(e: serde_json::Error) -> JobFailure {
+    JobFailure::Failed {
+        title: "Result encoding".into(),
+        detail: e.to_string(),
+    }
+}
+
+fn not_split(kind: JobKind) -> JobFailure {
+    JobFailure::Failed {
+        title: "Not splittable".into(),
+        detail: format!("{} jobs are not split into chunks", kind.as_str()),
+    }
+}
+
+fn sweep_plan(request: &Value) -> Result<super::sweep_exec::SweepPlan, ApiError> {
+    super::sweep_exec::plan_sweep(&from_value(request)?)
+}
+
+fn basin_plan(request: &Value) -> Result<super::basin_exec::BasinPlan, ApiError> {
+    super::basin_exec::plan_basin(&from_value(request)?)
+}
+
 /// The executor the job system runs.
 pub struct CoreExecutor;
 
@@ -538,55 +569,47 @@ impl Executor for CoreExecutor {
         request: &Value,
         ctx: &JobContext,
     ) -> Result<Value, JobFailure> {
-        let bad = |e: ApiError| JobFailure::Failed {
-            title: "Invalid stored request".into(),
-            detail: e.to_string(),
-        };
         let out = match kind {
             JobKind::Simulation => {
-                let req: SimulationRequest = from_value(request).map_err(bad)?;
-                let plan = plan_simulation(&req).map_err(bad)?;
+                let req: SimulationRequest = from_value(request).map_err(stored)?;
+                let plan = plan_simulation(&req).map_err(stored)?;
                 serde_json::to_value(run_simulation(&plan, ctx)?)
             }
             JobKind::FixedPoint => {
-                let plan = plan_fixed_point(&from_value(request).map_err(bad)?).map_err(bad)?;
+                let plan =
+                    plan_fixed_point(&from_value(request).map_err(stored)?).map_err(stored)?;
                 serde_json::to_value(run_fixed_point(&plan, ctx)?)
             }
             JobKind::Continuation => {
-                let plan = plan_continuation(&from_value(request).map_err(bad)?).map_err(bad)?;
+                let plan =
+                    plan_continuation(&from_value(request).map_err(stored)?).map_err(stored)?;
                 serde_json::to_value(run_continuation(&plan, ctx)?)
             }
             JobKind::Basin => {
-                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = basin_plan(request).map_err(stored)?;
                 serde_json::to_value(super::basin_exec::run_basin(&plan, ctx)?)
             }
             JobKind::Sweep => {
-                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = sweep_plan(request).map_err(stored)?;
                 serde_json::to_value(super::sweep_exec::run_sweep_job(&plan, ctx)?)
             }
             JobKind::PoleDesign => {
-                let plan = super::pole_exec::plan_pole_design(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan =
+                    super::pole_exec::plan_pole_design(&from_value(request).map_err(stored)?)
+                        .map_err(stored)?;
                 serde_json::to_value(super::pole_exec::run_pole_design(&plan, ctx)?)
             }
         };
-        out.map_err(|e| JobFailure::Failed {
-            title: "Result encoding".into(),
-            detail: e.to_string(),
-        })
+        out.map_err(encoding)
     }
 
     fn split(&self, kind: JobKind, request: &Value, chunk_cells: usize) -> Option<u32> {
         match kind {
             JobKind::Sweep => {
-                let plan = super::sweep_exec::plan_sweep(&from_value(request).ok()?).ok()?;
-                super::sweep_exec::split_sweep(&plan, chunk_cells)
+                super::sweep_exec::split_sweep(&sweep_plan(request).ok()?, chunk_cells)
             }
             JobKind::Basin => {
-                let plan = super::basin_exec::plan_basin(&from_value(request).ok()?).ok()?;
-                super::basin_exec::split_basin(&plan, chunk_cells)
+                super::basin_exec::split_basin(&basin_plan(request).ok()?, chunk_cells)
             }
             _ => None,
         }
@@ -600,32 +623,19 @@ impl Executor for CoreExecutor {
         count: u32,
         ctx: &JobContext,
     ) -> Result<Value, JobFailure> {
-        let bad = |e: ApiError| JobFailure::Failed {
-            title: "Invalid stored request".into(),
-            detail: e.to_string(),
-        };
-        let encode = |e: serde_json::Error| JobFailure::Failed {
-            title: "Result encoding".into(),
-            detail: e.to_string(),
-        };
         match kind {
             JobKind::Sweep => {
-                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = sweep_plan(request).map_err(stored)?;
                 serde_json::to_value(super::sweep_exec::run_sweep_chunk(
                     &plan, index, count, ctx,
                 )?)
-                .map_err(encode)
+                .map_err(encoding)
             }
             JobKind::Basin => {
-                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = basin_plan(request).map_err(stored)?;
                 super::basin_exec::run_basin_chunk(&plan, index, count, ctx)
             }
-            other => Err(JobFailure::Failed {
-                title: "Not splittable".into(),
-                detail: format!("{} jobs are not split into chunks", other.as_str()),
-            }),
+            other => Err(not_split(other)),
         }
     }
 
@@ -636,36 +646,23 @@ impl Executor for CoreExecutor {
         parts: Vec<Value>,
         _ctx: &JobContext,
     ) -> Result<Value, JobFailure> {
-        let bad = |e: ApiError| JobFailure::Failed {
-            title: "Invalid stored request".into(),
-            detail: e.to_string(),
-        };
-        let encode = |e: serde_json::Error| JobFailure::Failed {
-            title: "Result encoding".into(),
-            detail: e.to_string(),
-        };
         match kind {
             JobKind::Sweep => {
-                let plan = super::sweep_exec::plan_sweep(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = sweep_plan(request).map_err(stored)?;
                 let parts = parts
                     .into_iter()
                     .map(serde_json::from_value)
                     .collect::<Result<Vec<Vec<SweepPointDto>>, _>>()
-                    .map_err(encode)?;
+                    .map_err(encoding)?;
                 serde_json::to_value(super::sweep_exec::assemble_sweep(&plan, parts)?)
-                    .map_err(encode)
+                    .map_err(encoding)
             }
             JobKind::Basin => {
-                let plan = super::basin_exec::plan_basin(&from_value(request).map_err(bad)?)
-                    .map_err(bad)?;
+                let plan = basin_plan(request).map_err(stored)?;
                 serde_json::to_value(super::basin_exec::assemble_basin(&plan, &parts)?)
-                    .map_err(encode)
+                    .map_err(encoding)
             }
-            other => Err(JobFailure::Failed {
-                title: "Not splittable".into(),
-                detail: format!("{} jobs are not split into chunks", other.as_str()),
-            }),
+            other => Err(not_split(other)),
         }
     }
 }

@@ -6,7 +6,7 @@ use super::exec::{check_parameter, CtxProgress};
 use super::model_dto::{ModelDto, TouchdownDto};
 use super::types::*;
 use crate::analysis::sweep::{
-    points_per_unit, run_sweep, run_sweep_part, sweep_units, Axis, Mode, PointOutcome, SweepPoint,
+    points_per_unit, run_sweep_part, sweep_units, Axis, Mode, PointOutcome, SweepPoint,
 };
 use crate::jobs::{JobContext, JobFailure};
 use crate::model::{Params, SimOptions, Touchdown};
@@ -286,23 +286,8 @@ fn point_dto(names: &[String], p: SweepPoint) -> SweepPointDto {
     }
 }
 
+/// The whole sweep: its one chunk of one.
 pub fn run_sweep_job(plan: &SweepPlan, ctx: &JobContext) -> Result<SweepResult, JobFailure> {
-    let progress = CtxProgress(ctx);
-    let second = plan.second.as_ref().map(|(_, a, v)| (a, v.as_slice()));
-    let pts = ctx
-        .install(|| {
-            run_sweep(
-                &plan.params,
-                &plan.touchdown,
-                (&plan.first.1, &plan.first.2),
-                second,
-                plan.mode,
-                SimOptions::with_rtol(plan.tol),
-                &progress,
-            )
-        })
-        .map_err(|e| analysis_failure(e, ctx))?;
-    let names = names(plan);
-    let points = pts.into_iter().map(|p| point_dto(&names, p)).collect();
+    let points = run_sweep_chunk(plan, 0, 1, ctx)?;
     assemble_sweep(plan, vec![points])
 }

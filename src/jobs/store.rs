@@ -563,6 +563,21 @@ impl PgStore {
 /// The one implementation of [`JobStore`], over a pool and a dialect module.
 macro_rules! store_impl {
     ($store:ty, $sql:ident, $shared:expr) => {
+        impl $store {
+            /// Puts running jobs and chunks back in the queue (`jobs`, `chunks`:
+            /// statements taking the owner); returns how many jobs.
+            async fn requeue(
+                &self,
+                jobs: &'static str,
+                chunks: &'static str,
+                owner: &str,
+            ) -> Result<u64, StoreError> {
+                let n = sqlx::query(jobs).bind(owner).execute(&self.pool).await?;
+                sqlx::query(chunks).bind(owner).execute(&self.pool).await?;
+                Ok(n.rows_affected())
+            }
+        }
+
         impl JobStore for $store {
             fn insert<'a>(
                 &'a self,
@@ -717,31 +732,11 @@ macro_rules! store_impl {
             }
 
             fn recover<'a>(&'a self, owner: &'a str) -> BoxFut<'a, Result<u64, StoreError>> {
-                Box::pin(async move {
-                    let jobs = sqlx::query($sql::RECOVER_JOBS)
-                        .bind(owner)
-                        .execute(&self.pool)
-                        .await?;
-                    sqlx::query($sql::RECOVER_CHUNKS)
-                        .bind(owner)
-                        .execute(&self.pool)
-                        .await?;
-                    Ok(jobs.rows_affected())
-                })
+                Box::pin(self.requeue($sql::RECOVER_JOBS, $sql::RECOVER_CHUNKS, owner))
             }
 
             fn release<'a>(&'a self, owner: &'a str) -> BoxFut<'a, Result<u64, StoreError>> {
-                Box::pin(async move {
-                    let jobs = sqlx::query($sql::RELEASE_JOBS)
-                        .bind(owner)
-                        .execute(&self.pool)
-                        .await?;
-                    sqlx::query($sql::RELEASE_CHUNKS)
-                        .bind(owner)
-                        .execute(&self.pool)
-                        .await?;
-                    Ok(jobs.rows_affected())
-                })
+                Box::pin(self.requeue($sql::RELEASE_JOBS, $sql::RELEASE_CHUNKS, owner))
             }
 
             fn prune<'a>(&'a self, cutoff: &'a str) -> BoxFut<'a, Result<u64, StoreError>> {

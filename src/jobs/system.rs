@@ -671,43 +671,41 @@ impl JobSystem {
             if !self.inner.dispatching.load(Ordering::Relaxed) {
                 return Outcome::Abandoned;
             }
+            // where the chunks are (also those of other workers): failed, done, progress
+            match self.inner.store.chunk_counts(&job.id).await {
+                Ok(c) => {
+                    if let Some(p) = c.failed {
+                        return Outcome::Problem(p);
+                    }
+                    if c.total > 0 && c.done >= c.total {
+                        break;
+                    }
+                    if c.total > 0 {
+                        ctx.set_progress(0.99 * c.done as f64 / c.total as f64);
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(job = %job.id, error = %e, "cannot count the chunks");
+                    tokio::time::sleep(Duration::from_secs(1)).await;
+                    continue;
+                }
+            }
             match self
                 .inner
                 .store
                 .claim_chunk(&self.inner.lease, Some(&job.id))
                 .await
             {
-                Ok(Some(task)) => match self.run_chunk(task, Some(ctx)).await {
-                    ChunkEnd::Done => {}
-                    ChunkEnd::Failed(p) => return Outcome::Problem(p),
-                    ChunkEnd::Stopped => {}
-                },
-                Ok(None) => match self.inner.store.chunk_counts(&job.id).await {
-                    Ok(c) => {
-                        if let Some(p) = c.failed {
-                            return Outcome::Problem(p);
-                        }
-                        if c.total > 0 && c.done >= c.total {
-                            break;
-                        }
-                        if c.total > 0 {
-                            ctx.set_progress(0.99 * c.done as f64 / c.total as f64);
-                        }
-                        tokio::time::sleep(Duration::from_millis(100)).await;
+                Ok(Some(task)) => {
+                    if let ChunkEnd::Failed(p) = self.run_chunk(task, Some(ctx)).await {
+                        return Outcome::Problem(p);
                     }
-                    Err(e) => {
-                        tracing::warn!(job = %job.id, error = %e, "cannot count the chunks");
-                        tokio::time::sleep(Duration::from_secs(1)).await;
-                    }
-                },
+                }
+                // the rest are being computed elsewhere
+                Ok(None) => tokio::time::sleep(Duration::from_millis(100)).await,
                 Err(e) => {
                     tracing::warn!(job = %job.id, error = %e, "cannot claim a chunk");
                     tokio::time::sleep(Duration::from_secs(1)).await;
-                }
-            }
-            if let Ok(c) = self.inner.store.chunk_counts(&job.id).await {
-                if c.total > 0 {
-                    ctx.set_progress(0.99 * c.done as f64 / c.total as f64);
                 }
             }
         }

@@ -446,17 +446,6 @@ mod thinning_tests {
             bands: vec![],
         }
         .svg();
-        let pts = svg
-            .split("points=\"")
-            .nth(1)
-            .unwrap()
-            .split('"')
-            .next()
-            .unwrap()
-            .split_whitespace()
-            .count();
-        assert!(pts < 4000, "{pts} points");
-        // the spike is the top of the plot area: some point sits at the smallest py
         let pys: Vec<f64> = svg
             .split("points=\"")
             .nth(1)
@@ -467,6 +456,8 @@ mod thinning_tests {
             .split_whitespace()
             .map(|p| p.split(',').nth(1).unwrap().parse().unwrap())
             .collect();
+        assert!(pys.len() < 4000, "{} points", pys.len());
+        // the spike is the top of the plot area: some point sits at the smallest py
         let top = pys.iter().copied().fold(f64::INFINITY, f64::min);
         let spikes = pys.iter().filter(|p| (**p - top).abs() < 0.05).count();
         assert_eq!(spikes, 1, "the one-sample spike survives, once");
