@@ -86,6 +86,9 @@ rss0=$(rss)
 # when the jobs served during the overload show that the offered rate was under
 # 145 % of them, the overload runs again at 1.5 × that rate (at most twice more).
 for attempt in 1 2 3; do
+# the baseline of the attempt that counts: an earlier, under-loaded attempt is
+# one more warm-up, and its growth is not this attempt's
+[ "$attempt" = 1 ] || rss0=$(rss)
 echo "== overload: POST at $rate/s and GET at 100/s for 30 s"
 t2=$(date +%s.%N)
 "$loadgen" --url "$base/v1/sweeps" --method POST --body "$job" --rate "$rate" --duration 30 >"$data/post.json" &
