@@ -135,13 +135,19 @@ fn central_and_thesis_forward_jacobians_agree_to_the_forward_differences_accurac
     assert!((ma - mb).abs() < 2e-2, "{ma} vs {mb}");
 }
 
-fn single_mass_torque_continuation() -> continuation::Continuation {
-    let p = Params {
+/// §5.4.1's lumped runner: one 85 kg mass (body and load), the Table 4.1 leg,
+/// constant hip torque `tau` (N·m).
+fn lumped_runner(tau: f64) -> Params {
+    Params {
         body_mass: 85.0,
         load_mass: 0.0,
-        hip_torque: HipTorque::Constant { torque: 300.0 },
+        hip_torque: HipTorque::Constant { torque: tau },
         ..Preset::Ch4Energetics.params()
-    };
+    }
+}
+
+fn single_mass_torque_continuation() -> continuation::Continuation {
+    let p = lumped_runner(300.0);
     let c = ContinuationOptions {
         parameter: "hip_torque.torque".into(),
         start: 300.0,
@@ -201,6 +207,57 @@ fn chapter_5_4_1_the_lumped_runner_loses_its_period_one_gait_near_192_n_m() {
         at(200.0),
         at(250.0),
         at(300.0)
+    );
+}
+
+/// Half the continuation step (2 N·m): the located minimum is a branch point.
+const TORQUE_STEP_TOL: f64 = 1.0;
+
+#[test]
+fn chapter_5_4_1_the_multiplier_that_goes_unstable_at_low_torque_is_smallest_near_250_n_m() {
+    // The lumped runner's 2-D map has one negative and one positive real
+    // multiplier along the branch (between 200 and 300 N·m). The negative one is
+    // what leaves through −1 at the low-torque end ("becomes unstable towards lower
+    // torque values", §5.4.1); its modulus is smallest near τ = 250 N·m, where the
+    // thesis says the system is "most stable". The largest modulus, set by the
+    // other multiplier above ≈ 225 N·m, is smallest near 222 N·m instead.
+    let r = single_mass_torque_continuation();
+    let b = &r.branches[0];
+    let mut negative = vec![];
+    let mut largest = vec![];
+    for pt in b.iter().filter(|p| (200.0..=300.0).contains(&p.value)) {
+        assert_eq!(pt.multipliers.len(), 2, "τ = {}", pt.value);
+        assert!(
+            pt.multipliers.iter().all(|m| m.im == 0.0),
+            "τ = {}",
+            pt.value
+        );
+        let neg: Vec<f64> = pt
+            .multipliers
+            .iter()
+            .filter(|m| m.re < 0.0)
+            .map(|m| m.re)
+            .collect();
+        assert_eq!(neg.len(), 1, "τ = {}: {:?}", pt.value, pt.multipliers);
+        negative.push((pt.value, neg[0].abs()));
+        largest.push((pt.value, pt.max_modulus));
+    }
+    let argmin = |v: &[(f64, f64)]| {
+        v.iter()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .copied()
+            .unwrap()
+    };
+    let (tau_neg, m_neg) = argmin(&negative);
+    let (tau_max, m_max) = argmin(&largest);
+    assert!(
+        (tau_neg - 249.0).abs() <= 3.0 + TORQUE_STEP_TOL,
+        "the negative multiplier is smallest at τ = {tau_neg} (|λ| {m_neg})"
+    );
+    assert!(m_neg < 0.08, "{m_neg}");
+    assert!(
+        (tau_max - 222.0).abs() <= 3.0 + TORQUE_STEP_TOL,
+        "max |λ| is smallest at τ = {tau_max} ({m_max})"
     );
 }
 
@@ -287,12 +344,7 @@ fn the_variational_monodromy_agrees_with_central_differences_to_1e_5() {
     let map5 = ReturnMap::new(p5, SimOptions::with_rtol(1e-12));
     assert_jacobians_agree("ch5 start", &map5, &Touchdown::chapter4().resolve(&p5), 1);
     // the lumped single-mass runner of §5.4.1 (2 × 2)
-    let p1 = Params {
-        body_mass: 85.0,
-        load_mass: 0.0,
-        hip_torque: HipTorque::Constant { torque: 250.0 },
-        ..Preset::Ch4Energetics.params()
-    };
+    let p1 = lumped_runner(250.0);
     let map1 = ReturnMap::new(p1, SimOptions::with_rtol(1e-12));
     let z1 = Touchdown::chapter4().resolve(&p1);
     assert_jacobians_agree("single mass", &map1, &z1[..2], 1);
@@ -327,12 +379,7 @@ fn the_variational_monodromy_gives_the_same_multipliers_as_the_fixed_point_searc
 #[test]
 fn chapter_5_4_1_iterating_from_the_thesis_start_finds_no_gait_below_about_195_n_m() {
     let settle = |tau: f64| {
-        let p = Params {
-            body_mass: 85.0,
-            load_mass: 0.0,
-            hip_torque: HipTorque::Constant { torque: tau },
-            ..Preset::Ch4Energetics.params()
-        };
+        let p = lumped_runner(tau);
         let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
         let opts = FixedPointOptions {
             settle_strides: 2000,
@@ -357,6 +404,47 @@ fn chapter_5_4_1_iterating_from_the_thesis_start_finds_no_gait_below_about_195_n
             "τ = {tau}: a gait where the thesis has none"
         );
     }
+}
+
+/// §5.4.1: the attracting gait just above the thesis's threshold is the period-2
+/// gait born at the period doubling near 198 N·m. Followed down in τ by Newton on
+/// `P²` from the settled gait, it stays stable and ends near 194.9 N·m, where the
+/// lower of its two flight apexes reaches the touchdown height (a grazing, not a
+/// fold: its multipliers stay well inside the unit circle to the end).
+#[test]
+fn chapter_5_4_1_the_period_two_gait_stays_stable_until_its_apex_grazes_the_touchdown_height() {
+    let map_at = |tau: f64| ReturnMap::new(lumped_runner(tau), SimOptions::with_rtol(1e-10));
+    let start = map_at(197.0);
+    let settled = find_fixed_point(
+        &start,
+        &Touchdown::chapter4().resolve(&start.params),
+        &FixedPointOptions {
+            settle_strides: 3000,
+            ..FixedPointOptions::default()
+        },
+        &Silent,
+    )
+    .unwrap();
+    assert!(settled.converged && settled.period == 2, "{settled:?}");
+    let mut z = settled.z.clone();
+    let newton = FixedPointOptions {
+        settle_strides: 0,
+        period: Some(2),
+        max_newton: 60,
+        ..FixedPointOptions::default()
+    };
+    for tau in [196.0, 195.5, 195.0] {
+        let fp = find_fixed_point(&map_at(tau), &z, &newton, &Silent).unwrap();
+        assert!(fp.converged, "τ = {tau}: {fp:?}");
+        assert!(fp.max_modulus < 0.7, "τ = {tau}: {}", fp.max_modulus);
+        z = fp.z.clone();
+    }
+    let below = find_fixed_point(&map_at(194.75), &z, &newton, &Silent).unwrap();
+    assert!(!below.converged);
+    assert_eq!(
+        below.failure.map(|f| f.reason),
+        Some(FailureReason::ApexBelowTouchdown)
+    );
 }
 
 /// The chapter 5 preset at B = 25: a second, unstable period-1 gait, found by
@@ -431,12 +519,7 @@ fn chapter_5_has_a_second_branch_born_at_a_fold_near_k_3300_and_unstable_up_to_a
 /// the exact Jacobian instead of being lost.
 #[test]
 fn a_gait_close_to_falling_still_gets_its_multipliers() {
-    let p = Params {
-        body_mass: 85.0,
-        load_mass: 0.0,
-        hip_torque: HipTorque::Constant { torque: 195.0 },
-        ..Preset::Ch4Energetics.params()
-    };
+    let p = lumped_runner(195.0);
     let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
     let run = |jacobian| {
         let opts = FixedPointOptions {
