@@ -274,9 +274,14 @@ impl<const N: usize> Solver<N> {
             };
             if err.is_finite() && err <= 1.0 {
                 // accept
-                let fac11 = err.powf(expo);
-                let fac =
-                    (fac11 / self.facold.powf(beta) / SAFE).clamp(1.0 / fac_max, 1.0 / fac_min);
+                let fac11 = error_power(err, expo);
+                // β = 0 (DOP853): no step-size memory, facoldᵝ = 1
+                let memory = if beta == 0.0 {
+                    1.0
+                } else {
+                    self.facold.powf(beta)
+                };
+                let fac = (fac11 / memory / SAFE).clamp(1.0 / fac_max, 1.0 / fac_min);
                 let mut h_new = h / fac;
                 if rejected_before {
                     h_new = h_new.min(h);
@@ -299,7 +304,7 @@ impl<const N: usize> Solver<N> {
             self.stats.rejected += 1;
             rejected_before = true;
             if err.is_finite() {
-                let fac11 = err.powf(expo);
+                let fac11 = error_power(err, expo);
                 self.h = h / (fac11 / SAFE).min(1.0 / fac_min);
             } else {
                 self.h = h * 0.1;
@@ -342,13 +347,19 @@ impl<const N: usize> Solver<N> {
     fn attempt_dp8<S: OdeSystem<N>>(&mut self, sys: &S, h: f64, y_new: &mut [f64; N]) -> f64 {
         self.k[0] = self.f;
         let mut ys = [0.0; N];
-        for s in 1..DP8_STAGES {
-            combine(&mut ys, &self.y, h, &DP8_A[s][..s], &self.k);
-            let mut ks = [0.0; N];
-            sys.rhs(self.t + DP8_C[s] * h, &ys, &mut ks);
-            self.k[s] = ks;
+        // One expansion per stage, so that each row of the tableau is a constant
+        // where it is used: its zero weights and the loop over it vanish at
+        // compile time (a loop over the stages would read the row at run time).
+        macro_rules! stage {
+            ($($s:literal)*) => {$(
+                combine(&mut ys, &self.y, h, &DP8_A[$s], &self.k);
+                let mut ks = [0.0; N];
+                sys.rhs(self.t + DP8_C[$s] * h, &ys, &mut ks);
+                self.k[$s] = ks;
+            )*};
         }
-        combine(y_new, &self.y, h, &DP8_A[12][..DP8_STAGES], &self.k);
+        stage!(1 2 3 4 5 6 7 8 9 10 11);
+        combine(y_new, &self.y, h, &DP8_A[12], &self.k);
         let mut k12 = [0.0; N];
         sys.rhs(self.t + h, y_new, &mut k12);
         self.k[12] = k12;
@@ -397,12 +408,16 @@ impl<const N: usize> Solver<N> {
             }
             Method::Dop853 => {
                 let mut ys = [0.0; N];
-                for s in 13..16 {
-                    combine(&mut ys, &y0, h, &DP8_A[s][..s], &self.k);
-                    let mut ks = [0.0; N];
-                    sys.rhs(self.t0 + DP8_C[s] * h, &ys, &mut ks);
-                    self.k[s] = ks;
+                // unrolled as in `attempt_dp8`
+                macro_rules! stage {
+                    ($($s:literal)*) => {$(
+                        combine(&mut ys, &y0, h, &DP8_A[$s], &self.k);
+                        let mut ks = [0.0; N];
+                        sys.rhs(self.t0 + DP8_C[$s] * h, &ys, &mut ks);
+                        self.k[$s] = ks;
+                    )*};
                 }
+                stage!(13 14 15);
                 self.stats.rhs_evals += 3;
                 for i in 0..N {
                     let dy = y1[i] - y0[i];
@@ -410,11 +425,14 @@ impl<const N: usize> Solver<N> {
                     self.dense[1][i] = h * f0[i] - dy;
                     self.dense[2][i] = 2.0 * dy - h * (f1[i] + f0[i]);
                 }
-                for r in 0..4 {
-                    let mut d = [0.0; N];
-                    combine(&mut d, &[0.0; N], h, &DP8_D[r], &self.k);
-                    self.dense[3 + r] = d;
+                macro_rules! coefficient {
+                    ($($r:literal)*) => {$(
+                        let mut d = [0.0; N];
+                        combine(&mut d, &[0.0; N], h, &DP8_D[$r], &self.k);
+                        self.dense[3 + $r] = d;
+                    )*};
                 }
+                coefficient!(0 1 2 3);
             }
         }
         self.dense_ready = true;
@@ -512,23 +530,49 @@ impl<const N: usize> Solver<N> {
             }
             if (gc > 0.0) == (gb > 0.0) {
                 // c replaces b; a stays
+                if side == 1 {
+                    ga *= anderson_bjorck(gc, gb);
+                }
                 b = c;
                 gb = gc;
-                if side == 1 {
-                    ga *= 0.5;
-                }
                 side = 1;
             } else {
+                if side == -1 {
+                    gb *= anderson_bjorck(gc, ga);
+                }
                 a = c;
                 ga = gc;
-                if side == -1 {
-                    gb *= 0.5;
-                }
                 side = -1;
             }
         }
         // the end of the bracket on the far side of the root (g has crossed)
         (b, view.state(b))
+    }
+}
+
+/// `err^expo` for the step-size controller; DOP853's exponent is exactly 1/8,
+/// taken as three square roots (a few instructions instead of a `pow` call; the
+/// results differ by at most an ulp or two, which only nudges the next step size).
+#[inline]
+fn error_power(err: f64, expo: f64) -> f64 {
+    if expo == 0.125 {
+        err.sqrt().sqrt().sqrt()
+    } else {
+        err.powf(expo)
+    }
+}
+
+/// Anderson & Björck's scaling of the value kept at the fixed end of the bracket
+/// when the new point `gc` replaced `g_old` on the same side twice running:
+/// `1 − gc/g_old`, or the Illinois ½ when that is not positive (Anderson &
+/// Björck 1973, BIT 13; Galdino 2011's comparison of regula falsi variants).
+#[inline]
+fn anderson_bjorck(gc: f64, g_old: f64) -> f64 {
+    let m = 1.0 - gc / g_old;
+    if m > 0.0 {
+        m
+    } else {
+        0.5
     }
 }
 
@@ -553,6 +597,21 @@ impl<const N: usize> DenseView<'_, N> {
             return out;
         }
         for (i, o) in out.iter_mut().enumerate() {
+            *o = self.eval(t, i);
+        }
+        out
+    }
+
+    /// The state at `t` with only its first `n` components interpolated; the
+    /// others are those of the step's end (for functions that read only the
+    /// leading components, such as forces that ignore carried quadratures).
+    #[inline]
+    pub fn leading(&self, t: f64, n: usize) -> [f64; N] {
+        let mut out = *self.y1;
+        if self.h == 0.0 || t == self.t1 {
+            return out;
+        }
+        for (i, o) in out.iter_mut().enumerate().take(n) {
             *o = self.eval(t, i);
         }
         out
@@ -589,7 +648,8 @@ impl<const N: usize> DenseView<'_, N> {
     }
 }
 
-/// `out = base + h · Σⱼ wⱼ kⱼ`, skipping zero weights; the inner loop runs over the
+/// `out = base + h · Σⱼ wⱼ kⱼ`, skipping zero weights (at compile time where `w` is a
+/// row of a constant tableau, see `attempt_dp8`); the inner loop runs over the
 /// state (contiguous, fixed length) so it unrolls and vectorises.
 #[inline(always)]
 fn combine<const N: usize>(

@@ -648,7 +648,11 @@ fn event_at(sys: &Dynamics, d: &DenseView<'_, DIM>, t: f64, i: usize) -> f64 {
     let p = &sys.p;
     let two = !p.single_mass();
     match (sys.phase, i) {
-        (Phase::Stance { foot_x }, 0) => stance_forces(p, foot_x, &d.state(t)).vertical_grf(),
+        // the forces read x, y, ẋ, ẏ; the right-hand side the six dynamical
+        // components (not the quadratures W, Q)
+        (Phase::Stance { foot_x }, 0) => {
+            stance_forces(p, foot_x, &d.leading(t, VY + 1)).vertical_grf()
+        }
         (Phase::Stance { .. }, 1) => d.component(t, Y),
         (Phase::Stance { .. }, 2) => d.component(t, VX),
         (Phase::Stance { .. }, 3) | (Phase::Flight, 1) => d.component(t, VY),
@@ -656,7 +660,7 @@ fn event_at(sys: &Dynamics, d: &DenseView<'_, DIM>, t: f64, i: usize) -> f64 {
         (Phase::Flight, 0) => d.component(t, Y) - sys.touchdown_height,
         (Phase::Stance { .. }, 5) | (Phase::Flight, 3) if two => {
             // as in `events`
-            let s = d.state(t);
+            let s = d.leading(t, VYU + 1);
             let mut ds = [0.0; DIM];
             crate::integrate::OdeSystem::rhs(sys, t, &s, &mut ds);
             -(p.suspension_stiffness * (s[VYU] - s[VY]) + p.suspension_damping * (ds[VYU] - ds[VY]))
