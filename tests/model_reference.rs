@@ -212,6 +212,43 @@ fn events_are_located_to_1e_10_seconds_at_rtol_1e_10() {
     }
 }
 
+/// Evaluations allowed for the event below: its step is 0.31 s, so bisection
+/// needs 48 halvings to reach the tolerance (1.4e-15 s), and the safeguard halves
+/// the bracket at least every 4 iterations: 192, plus the few it takes to start.
+/// Regula falsi alone (Anderson–Björck included) runs into the 300-iteration cap.
+const MULTIPLE_ROOT_EVALUATIONS: usize = 200;
+
+#[test]
+fn an_event_at_a_multiple_root_is_located_within_the_bisection_bound() {
+    // y⁹ is flat at its root (a root of order 9): secant steps creep towards it
+    let opts = Options {
+        rtol: 1e-10,
+        atol: 1e-12,
+        ..Options::default()
+    };
+    let mut s = Solver::new(&Oscillator, opts, 0.0, [1.0, 0.0]);
+    let g = |y: &[f64; 2]| y[0].powi(9);
+    for _ in 0..10_000 {
+        let before = g(s.y());
+        s.step(&Oscillator).unwrap();
+        let after = g(s.y());
+        if Direction::Falling.crossed(before, after) {
+            let mut evaluations = 0;
+            let (t, _) = s.locate(&Oscillator, before, after, |_, y| {
+                evaluations += 1;
+                g(y)
+            });
+            assert!(
+                (t - std::f64::consts::FRAC_PI_2).abs() < EVENT_TIME_TOL,
+                "{t}"
+            );
+            assert!(evaluations <= MULTIPLE_ROOT_EVALUATIONS, "{evaluations}");
+            return;
+        }
+    }
+    panic!("no crossing");
+}
+
 /// |vertical ground reaction| at the located lift-off (N).
 const LIFTOFF_GRF_TOL: f64 = 1e-8;
 

@@ -8,8 +8,9 @@
 //!   `err = sqrt(1/n Σ (eᵢ / (atol + rtol·max(|y₀ᵢ|, |y₁ᵢ|)))²)`, a step is accepted
 //!   when `err ≤ 1`, and the next step is `h·fac` with the PI (Lund) controller
 //!   `fac = safe · err^(-α) · errₒₗd^β` clamped to `[fac_min, fac_max]`.
-//! * Events are located by the Illinois variant of regula falsi on the dense
-//!   output ([`Solver::locate`]); the caller decides the crossing direction with
+//! * Events are located by regula falsi with the Anderson–Björck modification
+//!   (a bisection step whenever the bracket fails to halve in three iterations) on
+//!   the dense output ([`Solver::locate`]); the caller decides the crossing direction with
 //!   [`Direction::crossed`] and, for several events in one step, takes the earliest
 //!   (ties: the lower index, see `model::stride`).
 //!

@@ -113,9 +113,12 @@ const DP5_FAC_MAX: f64 = 10.0;
 const DP8_BETA: f64 = 0.0;
 const DP8_FAC_MIN: f64 = 0.333;
 const DP8_FAC_MAX: f64 = 6.0;
-/// Illinois iterations: bisection-like halving of the bracket at worst, so 200
-/// iterations reach machine precision from any bracket.
-const ROOT_MAX_ITER: usize = 200;
+/// Root-finding iterations at most: the bracket halves at least every
+/// `ROOT_BISECT_AFTER + 1` iterations, so 300 are 75 halvings — machine
+/// precision (52) from any bracket within a step, with room.
+const ROOT_MAX_ITER: usize = 300;
+/// Regula falsi iterations without the bracket halving before a bisection step.
+const ROOT_BISECT_AFTER: u32 = 3;
 
 /// An adaptive embedded Runge–Kutta solver with dense output over its last step.
 #[derive(Clone, Debug)]
@@ -469,8 +472,9 @@ impl<const N: usize> Solver<N> {
         }
     }
 
-    /// Locates a zero of `g(t, y(t))` inside the last step by the Illinois method
-    /// on the dense output, given `g0 = g` at the step start and `g1` at its end,
+    /// Locates a zero of `g(t, y(t))` inside the last step by regula falsi with
+    /// the Anderson–Björck modification, safeguarded by bisection, on the dense
+    /// output, given `g0 = g` at the step start and `g1` at its end,
     /// of opposite signs (or `g1 == 0`). Returns the time and the dense state there.
     /// `g` gets the interpolated state; it may evaluate the right-hand side.
     pub fn locate<S: OdeSystem<N>, G: FnMut(f64, &[f64; N]) -> f64>(
@@ -515,14 +519,29 @@ impl<const N: usize> Solver<N> {
         }
         let view = self.dense_view(sys);
         let mut side = 0i8;
+        // the bracket width when it last halved, and the iterations since
+        let mut halved_at = (b - a).abs();
+        let mut since_halved = 0;
         for _ in 0..ROOT_MAX_ITER {
+            let width = (b - a).abs();
             let tol = (4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300)).max(t_tol);
-            if (b - a).abs() <= tol {
+            if width <= tol {
                 break;
             }
+            if width <= 0.5 * halved_at {
+                halved_at = width;
+                since_halved = 0;
+            }
             let mut c = (a * gb - b * ga) / (gb - ga);
-            if !(c > a.min(b) && c < a.max(b)) {
+            // bisect when the secant leaves the bracket, or when the bracket has
+            // not halved in ROOT_BISECT_AFTER iterations (the worst case stays
+            // that of bisection)
+            if !(c > a.min(b) && c < a.max(b)) || since_halved >= ROOT_BISECT_AFTER {
                 c = 0.5 * (a + b);
+                halved_at = width;
+                since_halved = 0;
+            } else {
+                since_halved += 1;
             }
             let gc = g(&view, c);
             if gc == 0.0 || !gc.is_finite() {
