@@ -950,6 +950,78 @@ async fn sweeps_return_points_in_grid_order_with_csv_and_svg() {
 }
 
 #[tokio::test]
+async fn continuation_csv_and_plot_carry_every_multiplier() {
+    let app = app().await;
+    // §5.4.1's lumped runner: a 2-D map, one positive and one negative multiplier
+    let body = r#"{"model": {"preset": "ch4-energetics", "load_mass": 0, "body_mass": 85, "hip_torque": {"law": "constant", "torque": 270}},
+                   "parameter": "hip_torque.torque", "range": {"start": 270, "stop": 230}, "step": 5}"#;
+    let job = call(&app, waiting("/v1/continuations", body)).await.json();
+    let id = job["id"].as_str().unwrap();
+    let pts = job["result"]["branches"][0]["points"].as_array().unwrap();
+    let csv = String::from_utf8(
+        call(&app, get(&format!("/v1/jobs/{id}/result.csv")))
+            .await
+            .body,
+    )
+    .unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), pts.len() + 1);
+    let head: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(&head[..2], ["branch", "hip_torque.torque (N·m)"]);
+    assert_eq!(
+        &head[head.len() - 6..],
+        [
+            "eigenvalue_1_re",
+            "eigenvalue_1_im",
+            "eigenvalue_1_modulus",
+            "eigenvalue_2_re",
+            "eigenvalue_2_im",
+            "eigenvalue_2_modulus"
+        ]
+    );
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    for (line, p) in lines[1..].iter().zip(pts) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), head.len(), "{line}");
+        for k in 0..2 {
+            let e = &p["eigenvalues"][k];
+            for part in ["re", "im", "modulus"] {
+                let v: f64 = cells[col(&format!("eigenvalue_{}_{part}", k + 1))]
+                    .parse()
+                    .unwrap();
+                assert_eq!(v, e[part].as_f64().unwrap());
+            }
+        }
+    }
+    let svg = call(&app, get(&format!("/v1/jobs/{id}/plot.svg?y=multipliers"))).await;
+    assert_eq!(svg.status, StatusCode::OK);
+    let svg = String::from_utf8(svg.body).unwrap();
+    assert_svg(
+        &svg,
+        &[
+            "hip_torque.torque (N·m)",
+            "|λ| (1)",
+            "branch 0 · |λ1|",
+            "branch 0 · |λ2|",
+        ],
+    );
+    assert!(!svg.contains("|λ3|"));
+    // a sweep keeps no multipliers per point
+    let sweep = call(
+        &app,
+        waiting(
+            "/v1/sweeps",
+            r#"{"parameter": "suspension_stiffness", "values": [300, 900], "transient_strides": 5, "measure_strides": 2}"#,
+        ),
+    )
+    .await
+    .json();
+    let sid = sweep["id"].as_str().unwrap();
+    let out = call(&app, get(&format!("/v1/jobs/{sid}/plot.svg?y=multipliers"))).await;
+    assert_eq!(out.status, StatusCode::CONFLICT);
+}
+
+#[tokio::test]
 async fn simulation_csv_and_plot_cover_the_trajectory() {
     let app = app().await;
     let job = call(

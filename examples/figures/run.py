@@ -18,6 +18,7 @@ PLOTS = {
     "fig-6.2-constant": ["avg_speed"],
     "fig-6.4-6.5-damping": ["stride_frequency_rad_s", "peak_load_force"],
     "fig-7.15-peak-force-vs-k": ["peak_load_force"],
+    "fig-5.4-single-mass-torque": [None, "multipliers"],
     "beyond-peak-force-k-b": ["peak_load_force"],
     "beyond-peak-force-k-m": ["peak_load_force"],
 }

@@ -182,11 +182,27 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
         }
         JobKind::Continuation => {
             let r: ContinuationResult = parse(result)?;
-            let _ = writeln!(out, "branch,{},speed (m/s),angle_deg (deg),load_height (m),load_velocity (m/s),max_modulus (1),stable", col(&r.parameter));
+            // the multipliers as in the JSON (largest modulus first), as many
+            // columns as the map has dimensions
+            let dim = r
+                .branches
+                .iter()
+                .flat_map(|b| &b.points)
+                .map(|p| p.eigenvalues.len())
+                .max()
+                .unwrap_or(0);
+            let _ = write!(out, "branch,{},speed (m/s),angle_deg (deg),load_height (m),load_velocity (m/s),max_modulus (1),stable", col(&r.parameter));
+            for k in 1..=dim {
+                let _ = write!(
+                    out,
+                    ",eigenvalue_{k}_re,eigenvalue_{k}_im,eigenvalue_{k}_modulus"
+                );
+            }
+            out.push('\n');
             for (b, br) in r.branches.iter().enumerate() {
                 for p in &br.points {
                     let f = &p.fixed_point;
-                    let _ = writeln!(
+                    let _ = write!(
                         out,
                         "{b},{},{},{},{},{},{},{}",
                         p.value,
@@ -197,6 +213,17 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
                         num(p.max_modulus),
                         p.stable
                     );
+                    for k in 0..dim {
+                        let e = p.eigenvalues.get(k);
+                        let _ = write!(
+                            out,
+                            ",{},{},{}",
+                            num(e.map(|e| e.re)),
+                            num(e.map(|e| e.im)),
+                            num(e.map(|e| e.modulus))
+                        );
+                    }
+                    out.push('\n');
                 }
             }
         }
@@ -259,18 +286,34 @@ const FIXED_POINT_FIELDS: [&str; 4] = ["speed", "angle_deg", "load_height", "loa
 
 /// 400 unless `y` is a metric some plot can show (the schema's `PlotMetric`).
 pub fn check_metric(y: &str) -> Result<(), ApiError> {
-    if y == "max_modulus" || METRICS.contains(&y) || FIXED_POINT_FIELDS.contains(&y) {
+    if y == "max_modulus"
+        || y == MULTIPLIERS
+        || METRICS.contains(&y)
+        || FIXED_POINT_FIELDS.contains(&y)
+    {
         Ok(())
     } else {
         Err(ApiError::BadRequest(
             format!(
-                "y must be one of {}, max_modulus, {}",
+                "y must be one of {}, max_modulus, {MULTIPLIERS}, {}",
                 METRICS.join(", "),
                 FIXED_POINT_FIELDS.join(", ")
             ),
             vec![],
         ))
     }
+}
+
+/// The plot of every multiplier's modulus along a continuation's branches.
+pub const MULTIPLIERS: &str = "multipliers";
+
+/// A point's multipliers ordered by real part, largest first (then by imaginary
+/// part): along a branch with a real spectrum each position follows one
+/// multiplier, where an order by modulus would swap them where they cross.
+fn by_real_part(e: &[EigenvalueDto]) -> Vec<&EigenvalueDto> {
+    let mut v: Vec<&EigenvalueDto> = e.iter().collect();
+    v.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    v
 }
 
 fn fixed_point_field(f: &TouchdownDto, y: &str) -> Option<f64> {
@@ -294,6 +337,60 @@ fn metric_of(p: &SweepPointDto, y: &str) -> Option<f64> {
     serde_json::to_value(s).ok()?.get(y)?.as_f64()
 }
 
+/// Every multiplier's modulus along each branch: one curve per position in the
+/// order by real part ([`by_real_part`]), solid for the first, dashed after; the
+/// unit circle's |λ| = 1 as a grey line.
+fn multipliers_chart(r: &ContinuationResult, colors: &[&'static str]) -> Chart {
+    let mut series = vec![];
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for (i, b) in r.branches.iter().enumerate() {
+        let dim = b
+            .points
+            .iter()
+            .map(|p| p.eigenvalues.len())
+            .max()
+            .unwrap_or(0);
+        for k in 0..dim {
+            let (x, y): (Vec<f64>, Vec<f64>) = b
+                .points
+                .iter()
+                .map(|p| {
+                    let m = by_real_part(&p.eigenvalues)
+                        .get(k)
+                        .map_or(f64::NAN, |e| e.modulus);
+                    (p.value, m)
+                })
+                .unzip();
+            lo = x.iter().copied().fold(lo, f64::min);
+            hi = x.iter().copied().fold(hi, f64::max);
+            series.push(Series {
+                label: format!("branch {i} · |λ{}|", k + 1),
+                x,
+                y,
+                color: colors[i % colors.len()],
+                dashed: k > 0,
+            });
+        }
+    }
+    if lo < hi {
+        series.push(Series {
+            label: "|λ| = 1".into(),
+            x: vec![lo, hi],
+            y: vec![1.0, 1.0],
+            color: "#999999",
+            dashed: true,
+        });
+    }
+    Chart {
+        title: "multiplier moduli along the branches (ordered by real part)".into(),
+        x_label: col(&r.parameter),
+        y_label: "|λ| (1)".into(),
+        series,
+        bands: vec![],
+    }
+}
+
 /// The result as an SVG chart; `y` picks the metric of a sweep or continuation.
 pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
     let result = finished(rec)?;
@@ -302,6 +399,12 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
             let r: SweepResult = parse(result)?;
             let y = y.unwrap_or("peak_load_force");
             check_metric(y)?;
+            if y == MULTIPLIERS {
+                return Err(ApiError::Conflict(
+                    "a sweep keeps only max_modulus per point; continuations plot multipliers"
+                        .into(),
+                ));
+            }
             let p0 = &r.parameters[0];
             if r.parameters.len() == 1 {
                 let x: Vec<f64> = r.points.iter().map(|p| p.values[p0]).collect();
@@ -428,6 +531,9 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
                 )));
             }
             let colors = ["#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400"];
+            if y == MULTIPLIERS {
+                return Ok(multipliers_chart(&r, &colors).svg());
+            }
             let series = r
                 .branches
                 .iter()

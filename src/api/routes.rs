@@ -243,7 +243,8 @@ pub async fn get_result_csv(
 #[serde(deny_unknown_fields)]
 pub struct PlotQuery {
     /// Sweeps: a summary metric (default `peak_load_force`), `max_modulus` or a
-    /// fixed-point field (orbit mode). Continuations: `max_modulus` (default) or a
+    /// fixed-point field (orbit mode). Continuations: `max_modulus` (default),
+    /// `multipliers` (every multiplier's modulus, ordered by real part) or a
     /// fixed-point field; a summary metric answers 409.
     #[param(value_type = Option<PlotMetric>)]
     pub y: Option<String>,

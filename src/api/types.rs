@@ -796,7 +796,8 @@ pub enum BasinField {
     LoadVelocity,
 }
 
-/// A metric to plot: a summary metric, `max_modulus`, or a fixed-point field.
+/// A metric to plot: a summary metric, `max_modulus`, `multipliers`
+/// (continuations), or a fixed-point field.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PlotMetric {
@@ -814,6 +815,8 @@ pub enum PlotMetric {
     HipTorqueMax,
     HipTorqueRms,
     MaxModulus,
+    /// Continuations only: every multiplier's modulus, ordered by real part.
+    Multipliers,
     Speed,
     AngleDeg,
     LoadHeight,
