@@ -259,6 +259,21 @@ fn chapter_5_4_1_the_multiplier_that_goes_unstable_at_low_torque_is_smallest_nea
         (tau_max - 222.0).abs() <= 3.0 + TORQUE_STEP_TOL,
         "max |λ| is smallest at τ = {tau_max} ({m_max})"
     );
+    // the thesis's own Jacobian (forward differences, step 0.01) puts it there too
+    let negative_at = |tau: f64| {
+        let p = lumped_runner(tau);
+        let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
+        let opts = FixedPointOptions {
+            period: Some(1),
+            jacobian: JacobianMethod::ThesisForward,
+            ..FixedPointOptions::default()
+        };
+        let fp =
+            find_fixed_point(&map, &Touchdown::chapter4().resolve(&p), &opts, &Silent).unwrap();
+        fp.multipliers.iter().find(|m| m.re < 0.0).unwrap().modulus
+    };
+    let (below, at, above) = (negative_at(240.0), negative_at(249.0), negative_at(258.0));
+    assert!(at < below && at < above, "{below} {at} {above}");
 }
 
 #[test]
