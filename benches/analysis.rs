@@ -18,6 +18,7 @@ fn continuation_300(c: &mut Criterion) {
         tol: 1e-9,
         max_points: 1300,
         from_seed: false,
+        period: 1,
     };
     let mut g = c.benchmark_group("analysis");
     g.sample_size(10);

@@ -40,6 +40,7 @@ fn main() {
             tol: 1e-9,
             max_points: 2000,
             from_seed: false,
+            period: 1,
         };
         let r = continue_branches(&p, opts, &td, &c, &Silent).expect("continuation");
         let b = &r.branches[0];

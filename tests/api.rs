@@ -651,6 +651,7 @@ async fn continuation_jobs_return_branches_folds_and_gaps() {
     );
     let r = &out.json()["result"];
     assert_eq!(r["parameter"], "hip_torque.torque");
+    assert_eq!(r["period"], 1);
     let pts = r["branches"][0]["points"].as_array().unwrap();
     assert!(pts.len() > 5);
     assert!(pts
@@ -687,11 +688,41 @@ async fn continuation_jobs_return_branches_folds_and_gaps() {
             r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 200}, "step": 0}"#,
             "step",
         ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 200}, "step": 10, "period": 0}"#,
+            "period",
+        ),
+        (
+            r#"{"parameter": "suspension_stiffness", "range": {"start": 100, "stop": 200}, "step": 10, "period": 17}"#,
+            "period",
+        ),
     ] {
         let out = call(&app, post_json("/v1/continuations", body)).await;
         assert_eq!(out.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
         assert_eq!(out.json()["errors"][0]["field"], field, "{body}");
     }
+}
+
+#[tokio::test]
+async fn a_period_two_continuation_follows_a_period_two_gait() {
+    let app = app().await;
+    let body = r#"{"model": {"preset": "ch4-energetics", "load_mass": 0, "body_mass": 85, "hip_torque": {"law": "constant", "torque": 197}},
+                   "parameter": "hip_torque.torque", "range": {"start": 197, "stop": 194}, "step": 0.5, "period": 2}"#;
+    let out = call(&app, waiting("/v1/continuations", body)).await;
+    assert_eq!(out.status, StatusCode::CREATED);
+    let job = out.json();
+    assert_eq!(job["request"]["period"], 2);
+    let r = &job["result"];
+    assert_eq!(r["period"], 2);
+    let pts = r["branches"][0]["points"].as_array().unwrap();
+    assert!(pts.len() >= 3);
+    assert!(pts.iter().all(|p| p["stable"] == true));
+    // below ≈ 194.9 N·m the period-2 gait's lower apex grazes the touchdown height
+    assert!(r["gaps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|g| g["reason"] == "fell:apex_below_touchdown"));
 }
 
 #[tokio::test]

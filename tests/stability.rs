@@ -156,6 +156,7 @@ fn single_mass_torque_continuation() -> continuation::Continuation {
         tol: 1e-9,
         max_points: 2000,
         from_seed: false,
+        period: 1,
     };
     continue_branches(
         &p,
@@ -277,6 +278,45 @@ fn chapter_5_4_1_the_multiplier_that_goes_unstable_at_low_torque_is_smallest_nea
 }
 
 #[test]
+fn chapter_5_4_1_a_period_two_continuation_follows_the_attracting_gait_to_its_grazing() {
+    // the same gait as above, followed by pseudo-arclength continuation of P²
+    let c = ContinuationOptions {
+        parameter: "hip_torque.torque".into(),
+        start: 197.0,
+        stop: 190.0,
+        step: 0.25,
+        tol: 1e-9,
+        max_points: 500,
+        from_seed: false,
+        period: 2,
+    };
+    let r = continue_branches(
+        &lumped_runner(197.0),
+        SimOptions::with_rtol(1e-10),
+        &Touchdown::chapter4(),
+        &c,
+        &Silent,
+    )
+    .unwrap();
+    assert_eq!(r.branches.len(), 1, "{:?}", r.gaps);
+    let b = &r.branches[0];
+    // a true period-2 orbit: P(z) ≠ z
+    let z = &b[0].z;
+    let map = ReturnMap::new(lumped_runner(b[0].value), SimOptions::with_rtol(1e-10));
+    let pz = map.apply(z).unwrap();
+    assert!((pz[0] - z[0]).abs() > 1e-3, "{z:?} {pz:?}");
+    assert!(b.iter().all(|p| p.stable && p.max_modulus < 0.7));
+    let lowest = b.iter().map(|p| p.value).fold(f64::INFINITY, f64::min);
+    assert!((194.6..195.2).contains(&lowest), "ends at {lowest}");
+    assert!(r.folds.is_empty());
+    assert!(!r.gaps.is_empty());
+    assert!(r
+        .gaps
+        .iter()
+        .all(|g| g.value < lowest && g.reason == "fell:apex_below_touchdown"));
+}
+
+#[test]
 fn resonance_every_stiffness_has_a_gait_or_a_stated_reason() {
     let p = Preset::KramPoles.params();
     let c = ContinuationOptions {
@@ -287,6 +327,7 @@ fn resonance_every_stiffness_has_a_gait_or_a_stated_reason() {
         tol: 1e-9,
         max_points: 1000,
         from_seed: false,
+        period: 1,
     };
     let r = continue_branches(
         &p,
@@ -483,6 +524,7 @@ fn chapter_5_has_a_second_branch_born_at_a_fold_near_k_3300_and_unstable_up_to_a
         tol: 1e-9,
         max_points: 2000,
         from_seed: false,
+        period: 1,
     };
     let (r, seed_of) = continue_with_seeds(
         &base,

@@ -12,6 +12,10 @@
 //! parameter range is scanned on in natural steps for the next branch; every
 //! scanned value without a gait is reported with its reason. The work is
 //! bounded: it always terminates.
+//!
+//! Period-k gaits are followed the same way on `Pᵏ(z) − z` (`period`), their
+//! multipliers those of `Pᵏ`: a period-1 gait is a fixed point of `Pᵏ` too, so a
+//! period-k continuation starts where the period-k gait is the one found.
 
 use super::fixed_point::{find_fixed_point, multipliers, FixedPointOptions, Multiplier};
 use super::return_map::{MapError, ReturnMap};
@@ -37,6 +41,9 @@ pub struct ContinuationOptions {
     /// without settling first (settling would leave an unstable gait), and only
     /// its own branch is followed.
     pub from_seed: bool,
+    /// Strides per period of the gaits followed (1–16): the branch is of
+    /// fixed points of `Pᵖᵉʳⁱᵒᵈ`.
+    pub period: u32,
 }
 
 /// A point on a branch.
@@ -102,7 +109,7 @@ impl Ctx<'_> {
                 "left the admissible section",
             )));
         }
-        let pz = map.apply(&u[..n]).map_err(Fail::Map)?;
+        let (pz, _) = map.iterate(&u[..n], self.c.period).map_err(Fail::Map)?;
         Ok(pz.iter().zip(&u[..n]).map(|(a, b)| a - b).collect())
     }
     /// `[G_z  G_μ]` by forward differences, with `G(u)` given.
@@ -242,7 +249,7 @@ pub fn continue_branches(
         };
         let z_init = initial.resolve(&start_map.params);
         let one = FixedPointOptions {
-            period: Some(1),
+            period: Some(c.period.max(1)),
             ..fp_opts
         };
         let mut fp = find_fixed_point(

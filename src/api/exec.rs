@@ -359,6 +359,13 @@ pub fn check_parameter(field: &str, name: &str, p: &Params) -> Result<(), ApiErr
 pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, ApiError> {
     let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     check_parameter("parameter", &req.parameter, &params)?;
+    let period = req.period.unwrap_or(1);
+    if !(1..=16).contains(&period) {
+        return Err(ApiError::field(
+            "period",
+            format!("must be in [1, 16], got {period}"),
+        ));
+    }
     let (a, b) = (req.range.start, req.range.stop);
     if !a.is_finite() {
         return Err(ApiError::field("range.start", "must be a finite number"));
@@ -419,6 +426,7 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
         tol: (tol * 10.0).max(1e-12),
         max_points: (4.0 * steps) as usize + 100,
         from_seed: false,
+        period,
     };
     let normalized = ContinuationRequest {
         model: Some(model.resolved(&params)),
@@ -428,6 +436,7 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
         step: req.step,
         tolerance: Some(tol),
         seeds: req.seeds.clone().filter(|s| !s.is_empty()),
+        period: Some(period),
     };
     Ok(ContinuationPlan {
         params,
@@ -465,6 +474,7 @@ pub fn run_continuation(
     };
     Ok(ContinuationResult {
         parameter: plan.opts.parameter.clone(),
+        period: plan.opts.period,
         branches: r
             .branches
             .iter()

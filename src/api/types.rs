@@ -464,6 +464,13 @@ pub struct ContinuationRequest {
     /// branch). Each `value` must lie in the range.
     #[schema(max_items = 8)]
     pub seeds: Option<Vec<ContinuationSeedDto>>,
+    /// Strides per period of the gaits followed, 1–16 (default 1): the branch is
+    /// of fixed points of the `period`-fold map, e.g. 2 for the period-2 gait born
+    /// at a period doubling. A period-1 gait is one too, so start the range where
+    /// the period-`period` gait is the one that iterating from `initial` settles on.
+    #[schema(minimum = 1, maximum = 16)]
+    #[serde(default, deserialize_with = "int::opt_u32")]
+    pub period: Option<u32>,
 }
 
 /// A gait to continue: the parameter value and a touchdown state near the gait.
@@ -487,7 +494,7 @@ pub struct BranchPointDto {
     pub eigenvalues: Vec<EigenvalueDto>,
 }
 
-/// A branch of period-1 gaits.
+/// A branch of gaits (of the continuation's period).
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct BranchDto {
     pub points: Vec<BranchPointDto>,
@@ -517,6 +524,9 @@ pub struct GapDto {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct ContinuationResult {
     pub parameter: String,
+    /// Strides per period of the gaits on the branches.
+    #[serde(default = "one")]
+    pub period: u32,
     pub branches: Vec<BranchDto>,
     pub folds: Vec<BifurcationDto>,
     pub period_doublings: Vec<BifurcationDto>,
@@ -1086,4 +1096,8 @@ pub(crate) mod int {
         let [a, b]: [W; 2] = serde::Deserialize::deserialize(d)?;
         Ok([a.0, b.0])
     }
+}
+
+fn one() -> u32 {
+    1
 }
