@@ -1618,13 +1618,24 @@ async fn a_sweep_or_basin_split_into_chunks_gives_exactly_the_unsplit_result() {
             r#"{"model": {"suspension_damping": 100}, "x": {"field": "speed", "range": {"start": 2, "stop": 4}},
                 "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [9, 7], "strides": 80}"#,
         ),
+        (
+            // a period-2 attractor: its cells' ends travel between chunks as orbits
+            "/v1/basins",
+            r#"{"model": {"preset": "ch4-energetics", "load_mass": 0, "body_mass": 85, "hip_torque": {"law": "constant", "torque": 197}},
+                "x": {"field": "speed", "range": {"start": 2.5, "stop": 2.7}},
+                "y": {"field": "angle_deg", "range": {"start": 19, "stop": 22}}, "resolution": [6, 6], "strides": 400}"#,
+        ),
     ];
-    // 16 cells a chunk: 4 chunks of points, 3 of orbit rows (two rows of 6 each), 4 of basin cells
-    for ((path, body), want) in cases.into_iter().zip([4, 3, 4]) {
+    // 16 cells a chunk: 4 chunks of points, 3 of orbit rows (two rows of 6 each), 4 and 3 of basin cells
+    for ((path, body), want) in cases.into_iter().zip([4, 3, 4, 3]) {
         let (whole, none) = result_with_chunks(path, body, 40_000).await;
         let (split, chunks) = result_with_chunks(path, body, 16).await;
         assert_eq!((none, chunks), (0, want), "{path} {body}");
         assert!(whole.is_object(), "{whole}");
         assert_eq!(split, whole, "{path} {body}");
+        if body.contains("\"torque\": 197") {
+            assert_eq!(whole["periods"], json!([2]), "{whole}");
+            assert_eq!(whole["orbits"][0].as_array().map(Vec::len), Some(2));
+        }
     }
 }

@@ -58,3 +58,51 @@ fn a_basin_finds_the_gait_and_labels_every_cell() {
     .unwrap();
     assert_eq!(b, again);
 }
+
+#[test]
+fn a_period_two_gait_is_an_attractor_with_its_whole_orbit() {
+    // §5.4.1's lumped runner at τ = 197 N·m: past the period doubling near 198,
+    // iterating settles on a period-2 gait (two touchdown states in turn), which
+    // a basin that knew only period 1 would call undecided everywhere
+    let p = Params {
+        body_mass: 85.0,
+        load_mass: 0.0,
+        hip_torque: HipTorque::Constant { torque: 197.0 },
+        ..Preset::Ch4Energetics.params()
+    };
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
+    let z = Touchdown::chapter4().resolve(&p);
+    let xs: Vec<f64> = (0..5).map(|i| 2.5 + i as f64 * 0.05).collect();
+    let ys: Vec<f64> = (0..5).map(|i| 19.0 + i as f64 * 0.75).collect();
+    let b = basin(
+        &map,
+        &z,
+        Field::Speed,
+        &xs,
+        Field::AngleDeg,
+        &ys,
+        &BasinOptions {
+            strides: 400,
+            ..Default::default()
+        },
+        &Silent,
+    )
+    .unwrap();
+    assert_eq!(b.periods, vec![2], "{:?}", b.orbits);
+    let orbit = &b.orbits[0];
+    assert_eq!(orbit.len(), 2);
+    assert_eq!(orbit[0], b.attractors[0]);
+    // the two points map onto each other and differ
+    let p0 = map.apply(&orbit[0]).unwrap();
+    let p1 = map.apply(&orbit[1]).unwrap();
+    assert!(p0.iter().zip(&orbit[1]).all(|(a, b)| (a - b).abs() < 1e-7));
+    assert!(p1.iter().zip(&orbit[0]).all(|(a, b)| (a - b).abs() < 1e-7));
+    assert!((orbit[0][0] - orbit[1][0]).abs() > 1e-3);
+    let labels: Vec<i32> = b.labels.iter().flatten().copied().collect();
+    // every cell reaches the gait or falls (a steep, slow touchdown falls)
+    assert!(
+        labels.iter().filter(|l| **l == 0).count() >= 12,
+        "{labels:?}"
+    );
+    assert!(labels.iter().all(|l| *l == 0 || *l == FELL), "{labels:?}");
+}

@@ -7,6 +7,12 @@
 //! clusters of settled end points (greedy, in grid order, radius `radius`), each
 //! refined by Newton. Pass 2 labels every cell: the attractor its end point lies
 //! within `radius` of, `-1` if it fell, `-2` if undecided. Deterministic.
+//!
+//! Attractors may be periodic gaits of period up to [`MAX_PERIOD`]: a cell has
+//! settled on period `k` when its last `2k` states repeat with period `k` to
+//! `settle_tol` (and no smaller period does). Such an attractor is its whole
+//! orbit, refined by Newton on `Pᵏ`; a cell belongs to it when its end point lies
+//! within `radius` of any point of the orbit.
 
 use super::fixed_point::{newton, FixedPointOptions};
 use super::return_map::{MapError, ReturnMap};
@@ -55,6 +61,9 @@ pub const FELL: i32 = -1;
 /// Label of a cell that neither fell nor reached an attractor.
 pub const UNDECIDED: i32 = -2;
 
+/// Longest period of an attractor recognized (as for fixed points).
+pub const MAX_PERIOD: usize = 16;
+
 /// Settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BasinOptions {
@@ -78,8 +87,13 @@ impl Default for BasinOptions {
 /// The answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basin {
-    /// Attractors (section coordinates).
+    /// Attractors (section coordinates): for a period-k gait, the first point of
+    /// its orbit.
     pub attractors: Vec<Vec<f64>>,
+    /// Each attractor's whole orbit (`periods[i]` points, in stride order).
+    pub orbits: Vec<Vec<Vec<f64>>>,
+    /// Each attractor's period (strides).
+    pub periods: Vec<u32>,
     /// `labels[iy][ix]`.
     pub labels: Vec<Vec<i32>>,
     pub x: Vec<f64>,
@@ -91,6 +105,9 @@ pub struct Basin {
 pub enum End {
     /// A stride moved the state less than `settle_tol`; the end state.
     Settled(Vec<f64>),
+    /// The last `k ≥ 2` states (in stride order, the end state last) repeat
+    /// with period `k`.
+    Periodic(Vec<Vec<f64>>),
     /// Still moving after `strides` strides; the end state.
     Moving(Vec<f64>),
     /// The gait fell (or the cell was not admissible).
@@ -101,6 +118,16 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// The smallest period `k ∈ [2, MAX_PERIOD]` with which the states `past`
+/// followed by `z` repeat over their last `2k` entries to `tol`.
+fn repeats(past: &[Vec<f64>], z: &[f64], tol: f64) -> Option<usize> {
+    let n = past.len() + 1;
+    let at = |i: usize| if i == n - 1 { z } else { &past[i][..] };
+    (2..=MAX_PERIOD)
+        .take_while(|k| 2 * k <= n)
+        .find(|&k| (0..k).all(|i| dist(at(n - 1 - i), at(n - 1 - i - k)) < tol))
 }
 
 /// Computes the basin over `x × y` around the base touchdown `z_base`.
@@ -155,6 +182,8 @@ pub fn basin_ends(
             z[yf.index()] = yf.to_section(ys[iy]);
             let mut z: Vec<f64> = z[..dim].to_vec();
             let mut end = End::Moving(z.clone());
+            // the states so far, the latest last (the last 2·MAX_PERIOD kept)
+            let mut past: Vec<Vec<f64>> = Vec::with_capacity(2 * MAX_PERIOD + 1);
             if !map.admissible(&z) {
                 end = End::Fell;
             } else {
@@ -162,9 +191,18 @@ pub fn basin_ends(
                     match map.apply(&z) {
                         Ok(next) => {
                             let d = dist(&next, &z);
-                            z = next;
+                            if past.len() == 2 * MAX_PERIOD {
+                                past.remove(0);
+                            }
+                            past.push(std::mem::replace(&mut z, next));
                             if d < opts.settle_tol {
                                 end = End::Settled(z.clone());
+                                break;
+                            }
+                            if let Some(k) = repeats(&past, &z, opts.settle_tol) {
+                                let mut orbit = past[past.len() + 1 - k..].to_vec();
+                                orbit.push(z.clone());
+                                end = End::Periodic(orbit);
                                 break;
                             }
                             end = End::Moving(z.clone());
@@ -198,37 +236,78 @@ pub fn basin_from_ends(
     ys: &[f64],
     opts: &BasinOptions,
 ) -> Basin {
-    // cluster the settled end points in grid order, refine each by Newton
-    let mut attractors: Vec<Vec<f64>> = Vec::new();
+    // cluster the settled end points in grid order: an end joins the first
+    // attractor with a point of its orbit within `radius` of the end point
+    let near = |orbit: &[Vec<f64>], z: &[f64]| orbit.iter().any(|a| dist(a, z) < opts.radius);
+    let mut orbits: Vec<Vec<Vec<f64>>> = Vec::new();
     for e in &ends {
-        if let End::Settled(z) = e {
-            if !attractors.iter().any(|a| dist(a, z) < opts.radius) {
-                attractors.push(z.clone());
-            }
+        let orbit = match e {
+            End::Settled(z) => vec![z.clone()],
+            End::Periodic(o) => o.clone(),
+            _ => continue,
+        };
+        let end_point = orbit.last().cloned().unwrap_or_default();
+        if !orbits.iter().any(|o| near(o, &end_point)) {
+            orbits.push(orbit);
         }
     }
-    let fo = FixedPointOptions {
-        period: Some(1),
-        ..FixedPointOptions::default()
-    };
-    for a in attractors.iter_mut() {
-        if let Ok((z, res, _)) = newton(map, a, 1, &fo) {
-            if res < 1e-7 && dist(&z, a) < opts.radius {
-                *a = z;
+    // refine each by Newton on Pᵏ; a refined orbit of a smaller period (a
+    // slowly converging period-1 gait can look like period 2) keeps that period
+    for orbit in orbits.iter_mut() {
+        let k = orbit.len() as u32;
+        let fo = FixedPointOptions {
+            period: Some(k),
+            ..FixedPointOptions::default()
+        };
+        let Ok((z, res, _)) = newton(map, &orbit[0], k, &fo) else {
+            continue;
+        };
+        if !(res < 1e-7 && dist(&z, &orbit[0]) < opts.radius) {
+            continue;
+        }
+        let mut refined = vec![z];
+        let mut whole = true;
+        for _ in 1..k {
+            let last = refined.last().cloned().unwrap_or_default();
+            match map.apply(&last) {
+                Ok(next) if dist(&next, &refined[0]) < 1e-7 => break,
+                Ok(next) => refined.push(next),
+                Err(_) => {
+                    whole = false;
+                    break;
+                }
             }
         }
+        if whole {
+            *orbit = refined;
+        }
     }
+    // two clusters that refined onto one orbit are one attractor
+    let mut kept: Vec<Vec<Vec<f64>>> = Vec::new();
+    for o in orbits {
+        if !kept.iter().any(|k| near(k, &o[0])) {
+            kept.push(o);
+        }
+    }
+    let orbits = kept;
     let label = |e: &End| -> i32 {
-        match e {
-            End::Fell => FELL,
-            End::Settled(z) | End::Moving(z) => attractors
-                .iter()
-                .enumerate()
-                .map(|(i, a)| (i, dist(a, z)))
-                .filter(|(_, d)| *d < opts.radius)
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map_or(UNDECIDED, |(i, _)| i as i32),
-        }
+        let z = match e {
+            End::Fell => return FELL,
+            End::Settled(z) | End::Moving(z) => &z[..],
+            End::Periodic(o) => match o.last() {
+                Some(z) => &z[..],
+                None => return UNDECIDED,
+            },
+        };
+        orbits
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| {
+                let d = o.iter().map(|a| dist(a, z)).fold(f64::INFINITY, f64::min);
+                (d < opts.radius).then_some((i, d))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(UNDECIDED, |(i, _)| i as i32)
     };
     let labels = (0..ys.len())
         .map(|iy| {
@@ -238,7 +317,9 @@ pub fn basin_from_ends(
         })
         .collect();
     Basin {
-        attractors,
+        attractors: orbits.iter().map(|o| o[0].clone()).collect(),
+        periods: orbits.iter().map(|o| o.len() as u32).collect(),
+        orbits,
         labels,
         x: xs.to_vec(),
         y: ys.to_vec(),

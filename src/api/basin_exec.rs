@@ -113,7 +113,8 @@ pub fn split_basin(plan: &BasinPlan, chunk_cells: usize) -> Option<u32> {
 }
 
 /// Pass 1 of chunk `index` of `count`: where each of its cells ended, as JSON
-/// (`null`: fell; `{"settled": z}` or `{"moving": z}`, section coordinates).
+/// (`null`: fell; `{"settled": z}`, `{"periodic": [z₁, …, z_k]}` or
+/// `{"moving": z}`, section coordinates).
 pub fn run_basin_chunk(
     plan: &BasinPlan,
     index: u32,
@@ -136,6 +137,7 @@ pub fn run_basin_chunk(
             .map(|e| match e {
                 End::Fell => Value::Null,
                 End::Settled(z) => json!({ "settled": z }),
+                End::Periodic(orbit) => json!({ "periodic": orbit }),
                 End::Moving(z) => json!({ "moving": z }),
             })
             .collect(),
@@ -147,9 +149,13 @@ fn end_of(v: &Value) -> Option<End> {
         |z: &Value| -> Option<Vec<f64>> { z.as_array()?.iter().map(|x| x.as_f64()).collect() };
     match v {
         Value::Null => Some(End::Fell),
-        Value::Object(m) => match (m.get("settled"), m.get("moving")) {
-            (Some(z), None) => vec(z).map(End::Settled),
-            (None, Some(z)) => vec(z).map(End::Moving),
+        Value::Object(m) => match (m.get("settled"), m.get("periodic"), m.get("moving")) {
+            (Some(z), None, None) => vec(z).map(End::Settled),
+            (None, Some(o), None) => {
+                let orbit: Option<Vec<Vec<f64>>> = o.as_array()?.iter().map(vec).collect();
+                orbit.filter(|o| o.len() >= 2).map(End::Periodic)
+            }
+            (None, None, Some(z)) => vec(z).map(End::Moving),
             _ => None,
         },
         _ => None,
@@ -190,6 +196,16 @@ fn result(plan: &BasinPlan, map: &ReturnMap, b: Basin) -> BasinResult {
             .attractors
             .iter()
             .map(|a| TouchdownDto::from_section(map.full(a), single))
+            .collect(),
+        periods: b.periods,
+        orbits: b
+            .orbits
+            .iter()
+            .map(|o| {
+                o.iter()
+                    .map(|a| TouchdownDto::from_section(map.full(a), single))
+                    .collect()
+            })
             .collect(),
         labels: b.labels,
         x: b.x,

@@ -1024,8 +1024,17 @@ pub struct BasinRequest {
 /// The result of a basin job.
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct BasinResult {
-    /// Attractors found (period-1 gaits), as touchdown states.
+    /// Attractors found, as touchdown states: periodic gaits of period 1–16 (for
+    /// period k, the first point of its orbit).
     pub attractors: Vec<TouchdownDto>,
+    /// Each attractor's period (strides), in the order of `attractors`.
+    #[serde(default)]
+    pub periods: Vec<u32>,
+    /// Each attractor's whole orbit (`periods[i]` touchdown states, in stride
+    /// order, starting with `attractors[i]`); a cell belongs to an attractor when
+    /// its end state lies near any point of the orbit.
+    #[serde(default)]
+    pub orbits: Vec<Vec<TouchdownDto>>,
     /// `labels[iy][ix]`: attractor index, -1 fell, -2 undecided.
     pub labels: Vec<Vec<i32>>,
     /// Grid values along x and y (in the fields' units).
