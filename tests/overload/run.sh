@@ -84,7 +84,9 @@ rss0=$(rss)
 # The saturated throughput depends on the offered load (rejecting a POST costs
 # less than the warm-up's 2× flood), so the capacity measured there can be low:
 # when the jobs served during the overload show that the offered rate was under
-# 145 % of them, the overload runs again at 1.5 × that rate (at most twice more).
+# 145 % of them, the overload runs again (at most twice more) at 1.65 × that rate,
+# and at least 1.15 × the last one: the jobs served rise with the load offered, so
+# 1.5 × could land under 145 % again (seen: 141 %, then 136 %, then 164 %).
 for attempt in 1 2 3; do
 # the baseline of the attempt that counts: an earlier, under-loaded attempt is
 # one more warm-up, and its growth is not this attempt's
@@ -114,7 +116,7 @@ echo "served during the overload: $served jobs/s; offered $rate POST/s ($(python
 if python3 -c "import sys; sys.exit(0 if $rate >= 1.45 * $served else 1)" || [ "$attempt" = 3 ]; then
   break
 fi
-rate=$(python3 -c "print(round(1.5 * $served, 1))")
+rate=$(python3 -c "print(round(max(1.65 * $served, 1.15 * $rate), 1))")
 echo "   under 145 %: again at $rate POST/s"
 done
 
