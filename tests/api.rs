@@ -882,6 +882,13 @@ async fn species_lists_both_bamboos_in_both_scripts() {
     assert_eq!(s[2]["elastic_modulus_range"][0], 2.9e9);
 }
 
+/// The body of a `GET` that must answer 200, as text.
+async fn ok_text(app: &Router, path: &str) -> String {
+    let out = call(app, get(path)).await;
+    assert_eq!(out.status, StatusCode::OK, "{path}");
+    String::from_utf8(out.body).unwrap()
+}
+
 fn assert_svg(svg: &str, labels: &[&str]) {
     let doc = roxmltree::Document::parse(svg).unwrap_or_else(|e| panic!("SVG is not XML: {e}"));
     assert_eq!(doc.root_element().tag_name().name(), "svg");
@@ -1024,9 +1031,7 @@ async fn continuation_csv_and_plot_carry_every_multiplier() {
             }
         }
     }
-    let svg = call(&app, get(&format!("/v1/jobs/{id}/plot.svg?y=multipliers"))).await;
-    assert_eq!(svg.status, StatusCode::OK);
-    let svg = String::from_utf8(svg.body).unwrap();
+    let svg = ok_text(&app, &format!("/v1/jobs/{id}/plot.svg?y=multipliers")).await;
     assert_svg(
         &svg,
         &[
@@ -1136,11 +1141,53 @@ async fn basin_jobs_label_the_grid() {
         "{}",
         String::from_utf8_lossy(&out.body)
     );
-    let r = &out.json()["result"];
+    let job = out.json();
+    let r = &job["result"];
     assert_eq!(r["labels"].as_array().unwrap().len(), 5);
     assert_eq!(r["labels"][0].as_array().unwrap().len(), 6);
     assert_eq!(r["x"].as_array().unwrap().len(), 6);
     assert!(!r["attractors"].as_array().unwrap().is_empty());
+    assert_eq!(r["periods"], json!([1]));
+    // CSV: one row per cell, grid order, with the label and its attractor's period
+    let id = job["id"].as_str().unwrap();
+    let csv = ok_text(&app, &format!("/v1/jobs/{id}/result.csv")).await;
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "speed (m/s),angle_deg (deg),label,period");
+    assert_eq!(lines.len(), 1 + 30);
+    for (k, line) in lines[1..].iter().enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let (ix, iy) = (k % 6, k / 6);
+        assert_eq!(
+            cells[0].parse::<f64>().unwrap(),
+            r["x"][ix].as_f64().unwrap()
+        );
+        assert_eq!(
+            cells[1].parse::<f64>().unwrap(),
+            r["y"][iy].as_f64().unwrap()
+        );
+        let label = r["labels"][iy][ix].as_i64().unwrap();
+        assert_eq!(cells[2].parse::<i64>().unwrap(), label);
+        assert_eq!(cells[3], if label >= 0 { "1" } else { "" }, "{line}");
+    }
+    // the map: a legend entry for the attractor and for the cells that fell
+    let svg = ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;
+    assert_svg(
+        &svg,
+        &[
+            "speed (m/s)",
+            "angle_deg (deg)",
+            "attractor 0, period 1",
+            "3.0",
+        ],
+    );
+    let labels: Vec<i64> = r["labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_i64().unwrap()))
+        .collect();
+    assert_eq!(svg.contains(">fell<"), labels.contains(&-1));
+    assert_eq!(svg.contains(">undecided<"), labels.contains(&-2));
     for (body, field) in [
         (
             r#"{"x": {"field": "height", "range": {"start": 2, "stop": 4}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5]}"#,

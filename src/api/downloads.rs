@@ -4,7 +4,7 @@ use super::error::ApiError;
 use super::model_dto::TouchdownDto;
 use super::types::*;
 use crate::jobs::{JobKind, JobRecord, JobStatus};
-use crate::plot::{heat_map, Chart, Series};
+use crate::plot::{category_map, heat_map, Category, Chart, Series};
 use serde_json::Value;
 use std::fmt::Write;
 
@@ -273,9 +273,23 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
             let _ = writeln!(out, "{}", row.join(","));
         }
         JobKind::Basin => {
-            return Err(ApiError::Conflict(
-                "basin results have no CSV form; use the JSON".into(),
-            ))
+            let r: BasinResult = parse(result)?;
+            let (xf, yf) = basin_axes(rec);
+            let _ = writeln!(out, "{},{},label,period", col(&xf), col(&yf));
+            for (iy, row) in r.labels.iter().enumerate() {
+                for (ix, label) in row.iter().enumerate() {
+                    let period = usize::try_from(*label)
+                        .ok()
+                        .and_then(|a| r.periods.get(a))
+                        .map_or(String::new(), |k| k.to_string());
+                    let _ = writeln!(
+                        out,
+                        "{},{},{label},{period}",
+                        num(r.x.get(ix).copied()),
+                        num(r.y.get(iy).copied())
+                    );
+                }
+            }
         }
     }
     Ok(out)
@@ -302,6 +316,61 @@ pub fn check_metric(y: &str) -> Result<(), ApiError> {
             vec![],
         ))
     }
+}
+
+/// The two touchdown fields of a basin's axes, from its (normalized) request.
+fn basin_axes(rec: &JobRecord) -> (String, String) {
+    let field = |axis: &str| {
+        rec.request[axis]["field"]
+            .as_str()
+            .unwrap_or(axis)
+            .to_string()
+    };
+    (field("x"), field("y"))
+}
+
+/// A basin as a map of its cells: one colour per attractor (named by its
+/// first touchdown state and period), grey where the gait fell, pale where
+/// undecided — thesis Figures 5.8 and 5.9.
+fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
+    const COLORS: [&str; 8] = [
+        "#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400", "#16a085", "#f39c12", "#2c3e50",
+    ];
+    let mut categories: Vec<Category> = r
+        .attractors
+        .iter()
+        .enumerate()
+        .map(|(i, a)| Category {
+            value: i as i32,
+            label: format!(
+                "attractor {i}, period {}",
+                r.periods.get(i).copied().unwrap_or(1)
+            ),
+            detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
+            color: COLORS[i % COLORS.len()],
+        })
+        .collect();
+    categories.push(Category {
+        value: crate::analysis::basin::FELL,
+        label: "fell".into(),
+        detail: String::new(),
+        color: "#bbbbbb",
+    });
+    categories.push(Category {
+        value: crate::analysis::basin::UNDECIDED,
+        label: "undecided".into(),
+        detail: String::new(),
+        color: "#f4efe1",
+    });
+    category_map(
+        &format!("basin of attraction over {xf} × {yf}"),
+        &col(xf),
+        &col(yf),
+        &r.x,
+        &r.y,
+        &r.labels,
+        &categories,
+    )
 }
 
 /// The plot of every multiplier's modulus along a continuation's branches.
@@ -569,9 +638,12 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
             let r: PoleDesignResult = parse(result)?;
             Ok(r.region_svg)
         }
-        JobKind::FixedPoint | JobKind::Basin => {
-            Err(ApiError::Conflict("this job kind has no plot".into()))
+        JobKind::Basin => {
+            let r: BasinResult = parse(result)?;
+            let (xf, yf) = basin_axes(rec);
+            Ok(basin_svg(&r, &xf, &yf))
         }
+        JobKind::FixedPoint => Err(ApiError::Conflict("this job kind has no plot".into())),
     }
 }
 

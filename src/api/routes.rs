@@ -210,7 +210,8 @@ fn text(content_type: &'static str, body: String) -> Response {
     ([(header::CONTENT_TYPE, content_type)], body).into_response()
 }
 
-/// A finished job's result as CSV (a header row with units).
+/// A finished job's result as CSV (a header row with units; basins: one row per
+/// cell with its label and its attractor's period).
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}/result.csv",
@@ -251,7 +252,7 @@ pub struct PlotQuery {
 }
 
 /// A finished job's result as an SVG chart (2-D sweeps: a heat map; simulations:
-/// heights and load force over time).
+/// heights and load force over time; basins: the cells coloured by attractor).
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}/plot.svg",

@@ -284,16 +284,18 @@ impl Chart {
     }
 }
 
-/// A heat map of `z[iy][ix]` over the grid `x × y`, with a colour bar.
-pub fn heat_map(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    z_label: &str,
-    x: &[f64],
-    y: &[f64],
-    z: &[Vec<f64>],
-) -> String {
+/// One value of a categorical map: its colour and its legend entry.
+#[derive(Clone, Debug)]
+pub struct Category {
+    pub value: i32,
+    pub label: String,
+    /// A second, smaller legend line (empty: none).
+    pub detail: String,
+    pub color: &'static str,
+}
+
+/// The frame of a grid of cells centred on `x × y`, and the cell size.
+fn grid_frame(x: &[f64], y: &[f64]) -> (Frame, f64, f64) {
     let (x0, x1) = range(x.iter().copied());
     let (y0, y1) = range(y.iter().copied());
     let dx = if x.len() > 1 {
@@ -312,6 +314,103 @@ pub fn heat_map(
         y0: y0 - dy / 2.0,
         y1: y1 + dy / 2.0,
     };
+    (f, dx, dy)
+}
+
+/// Draws one rectangle per cell of `z[iy][ix]`, filled by `color`.
+#[allow(clippy::too_many_arguments)]
+fn grid_cells<T>(
+    out: &mut String,
+    f: &Frame,
+    x: &[f64],
+    y: &[f64],
+    dx: f64,
+    dy: f64,
+    z: &[Vec<T>],
+    color: impl Fn(&T) -> String,
+) {
+    for (iy, row) in z.iter().enumerate().take(y.len()) {
+        for (ix, v) in row.iter().enumerate().take(x.len()) {
+            let (cx, cy) = (x[ix], y[iy]);
+            let xa = f.px(cx - dx / 2.0);
+            let xb = f.px(cx + dx / 2.0);
+            let ya = f.py(cy + dy / 2.0);
+            let yb = f.py(cy - dy / 2.0);
+            let _ = write!(
+                out,
+                r#"<rect x="{xa:.1}" y="{ya:.1}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
+                (xb - xa).max(0.5),
+                (yb - ya).max(0.5),
+                color(v)
+            );
+        }
+    }
+}
+
+/// A map of the categories `z[iy][ix]` over the grid `x × y`, with a legend of
+/// the categories that occur (values without a category are white).
+pub fn category_map(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    x: &[f64],
+    y: &[f64],
+    z: &[Vec<i32>],
+    categories: &[Category],
+) -> String {
+    let (f, dx, dy) = grid_frame(x, y);
+    let mut out = String::new();
+    axes(&mut out, title, x_label, y_label, &f);
+    let color = |v: &i32| {
+        categories
+            .iter()
+            .find(|c| c.value == *v)
+            .map_or("#ffffff", |c| c.color)
+            .to_string()
+    };
+    grid_cells(&mut out, &f, x, y, dx, dy, z, color);
+    let mut legend_y = MT + 10.0;
+    for c in categories {
+        if !z.iter().flatten().any(|v| *v == c.value) {
+            continue;
+        }
+        let _ = write!(
+            out,
+            r##"<rect x="{:.1}" y="{:.1}" width="14" height="14" fill="{}" stroke="#666666"/><text x="{:.1}" y="{:.1}">{}</text>"##,
+            W - MR + 10.0,
+            legend_y - 6.0,
+            c.color,
+            W - MR + 30.0,
+            legend_y + 5.0,
+            esc(&c.label)
+        );
+        if !c.detail.is_empty() {
+            let _ = write!(
+                out,
+                r#"<text x="{:.1}" y="{:.1}" font-size="11">{}</text>"#,
+                W - MR + 30.0,
+                legend_y + 19.0,
+                esc(&c.detail)
+            );
+            legend_y += 14.0;
+        }
+        legend_y += 20.0;
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// A heat map of `z[iy][ix]` over the grid `x × y`, with a colour bar.
+pub fn heat_map(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    z_label: &str,
+    x: &[f64],
+    y: &[f64],
+    z: &[Vec<f64>],
+) -> String {
+    let (f, dx, dy) = grid_frame(x, y);
     let (z0, z1) = range(z.iter().flatten().copied());
     let mut out = String::new();
     axes(&mut out, title, x_label, y_label, &f);
@@ -330,22 +429,7 @@ pub fn heat_map(
         };
         format!("rgb({:.0},{:.0},{:.0})", r, g, b)
     };
-    for (iy, row) in z.iter().enumerate() {
-        for (ix, v) in row.iter().enumerate() {
-            let (cx, cy) = (x[ix], y[iy]);
-            let xa = f.px(cx - dx / 2.0);
-            let xb = f.px(cx + dx / 2.0);
-            let ya = f.py(cy + dy / 2.0);
-            let yb = f.py(cy - dy / 2.0);
-            let _ = write!(
-                out,
-                r#"<rect x="{xa:.1}" y="{ya:.1}" width="{:.2}" height="{:.2}" fill="{}"/>"#,
-                (xb - xa).max(0.5),
-                (yb - ya).max(0.5),
-                color(*v)
-            );
-        }
-    }
+    grid_cells(&mut out, &f, x, y, dx, dy, z, |v| color(*v));
     // colour bar
     for k in 0..50 {
         let t = k as f64 / 49.0;
