@@ -1188,6 +1188,27 @@ async fn basin_jobs_label_the_grid() {
         .collect();
     assert_eq!(svg.contains(">fell<"), labels.contains(&-1));
     assert_eq!(svg.contains(">undecided<"), labels.contains(&-2));
+    // a range across most of the doubles (found by schema fuzzing): every grid
+    // value stays a number, so the result and its downloads stay well-formed
+    let body = r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},
+                   "y": {"field": "load_velocity", "range": {"start": 1.7778050728290488e56, "stop": 1.7976931348623157e308}},
+                   "resolution": [3, 4], "strides": 2}"#;
+    let job = call(&app, waiting("/v1/basins", body)).await.json();
+    let ys = job["result"]["y"].as_array().unwrap();
+    assert_eq!(ys.len(), 4);
+    assert!(
+        ys.iter().all(|v| v.as_f64().is_some_and(f64::is_finite)),
+        "{ys:?}"
+    );
+    let id = job["id"].as_str().unwrap();
+    assert_eq!(
+        ok_text(&app, &format!("/v1/jobs/{id}/result.csv"))
+            .await
+            .lines()
+            .count(),
+        13
+    );
+    ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;
     for (body, field) in [
         (
             r#"{"x": {"field": "height", "range": {"start": 2, "stop": 4}}, "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [6, 5]}"#,

@@ -41,10 +41,7 @@ fn axis(name: &str, a: &BasinAxisDto, n: u32, single: bool) -> Result<(Field, Ve
             "start and stop must be finite with start < stop",
         ));
     }
-    let v = (0..n)
-        .map(|i| s + (e - s) * i as f64 / (n - 1) as f64)
-        .collect();
-    Ok((f, v))
+    Ok((f, super::sweep_exec::linspace(s, e, n as usize)))
 }
 
 pub fn plan_basin(req: &BasinRequest) -> Result<BasinPlan, ApiError> {

@@ -25,6 +25,26 @@ pub struct SweepPlan {
     pub normalized: SweepRequest,
 }
 
+/// `n` evenly spaced values from `start` to `stop` (finite), all finite: where
+/// `start + (stop − start)·i/(n − 1)` overflows (a range across most of the
+/// doubles) the point is taken as `start·(1 − t) + stop·t` instead.
+pub(crate) fn linspace(start: f64, stop: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            if n == 1 {
+                return start;
+            }
+            let v = start + (stop - start) * i as f64 / (n - 1) as f64;
+            if v.is_finite() {
+                v
+            } else {
+                let t = i as f64 / (n - 1) as f64;
+                start * (1.0 - t) + stop * t
+            }
+        })
+        .collect()
+}
+
 fn grid(
     field: &str,
     values: &Option<Vec<f64>>,
@@ -59,16 +79,7 @@ fn grid(
                     format!("must be in [1, {MAX_AXIS}]"),
                 ));
             }
-            let n = r.count as usize;
-            Ok((0..n)
-                .map(|i| {
-                    if n == 1 {
-                        r.start
-                    } else {
-                        r.start + (r.stop - r.start) * i as f64 / (n - 1) as f64
-                    }
-                })
-                .collect())
+            Ok(linspace(r.start, r.stop, r.count as usize))
         }
         _ => Err(ApiError::field(
             format!("{field}values"),
