@@ -1058,6 +1058,40 @@ async fn continuation_csv_and_plot_carry_every_multiplier() {
 }
 
 #[tokio::test]
+async fn a_simulation_that_becomes_non_finite_keeps_a_trajectory_of_numbers() {
+    // found by schema fuzzing: a start so extreme that the feedback torque is
+    // infinite at t = 0 — the run fails at once, and its sample there is left out
+    let app = app().await;
+    let body = r#"{"initial": {"speed": 8.015200756692295e+307}, "strides": 4, "sample_hz": 851.3,
+                   "model": {"body_mass": 4.887173042567736e+306, "leg_stiffness": 1.1, "leg_length": 7.11696659404824e+307,
+                             "load_mass": 7.834116002862303e-286, "suspension_damping": 2.276167240882765e-256}}"#;
+    let job = call(&app, waiting("/v1/simulations", body)).await.json();
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["result"]["outcome"]["reason"], "non_finite_state");
+    let t = &job["result"]["trajectory"];
+    for k in [
+        "t",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "load_y",
+        "load_vy",
+        "load_force",
+        "hip_torque",
+    ] {
+        assert!(
+            t[k].as_array().unwrap().iter().all(|v| v.is_f64()),
+            "{k}: {}",
+            t[k]
+        );
+    }
+    let id = job["id"].as_str().unwrap();
+    ok_text(&app, &format!("/v1/jobs/{id}/result.csv")).await;
+    ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;
+}
+
+#[tokio::test]
 async fn simulation_csv_and_plot_cover_the_trajectory() {
     let app = app().await;
     let job = call(

@@ -32,7 +32,18 @@ impl Trajectory {
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
+    /// Adds a sample; one with a value that is not a number or infinite (a
+    /// solution that stopped being finite, which ends the run as a failure) is
+    /// left out, so the trajectory holds numbers only.
     fn push(&mut self, t: f64, s: &State, p: &Params, phase: Phase, torque: f64) {
+        let force = load_force(p, s);
+        if !(t.is_finite()
+            && s[..=VYU].iter().all(|v| v.is_finite())
+            && force.is_finite()
+            && torque.is_finite())
+        {
+            return;
+        }
         self.t.push(t);
         self.x.push(s[X]);
         self.y.push(s[Y]);
@@ -40,7 +51,7 @@ impl Trajectory {
         self.vy.push(s[VY]);
         self.load_y.push(s[YU]);
         self.load_vy.push(s[VYU]);
-        self.load_force.push(load_force(p, s));
+        self.load_force.push(force);
         self.hip_torque.push(torque);
         self.phase.push(match phase {
             Phase::Stance { .. } => "stance",
