@@ -523,6 +523,26 @@ impl Simulation {
             x_touchdown: x_td,
             liftoff_grf,
         };
+        // a finite state can still give an infinite force, work or torque (a
+        // stiffness or gain near the largest double): that is a non-finite
+        // solution too, and no record of it leaves the core
+        let measured = [
+            rec.duration,
+            rec.length,
+            rec.avg_speed,
+            rec.peak_load_force,
+            rec.min_load_force,
+            rec.y_min,
+            rec.y_max,
+            rec.load_y_min,
+            rec.load_y_max,
+            rec.hip_work,
+            rec.torque_sq_integral,
+            rec.liftoff_grf,
+        ];
+        if !measured.iter().all(|v| v.is_finite()) || rec.torque_max.is_nan() {
+            return self.fail(FailureReason::NonFinite, t_next);
+        }
         self.stride += 1;
         self.section = z1;
         StrideOutcome::Completed(rec)
