@@ -1,8 +1,28 @@
 //! Basins of attraction.
 
-use biandan::analysis::basin::{basin, BasinOptions, Field, FELL, UNDECIDED};
+use biandan::analysis::basin::{basin, Basin, BasinOptions, Field, FELL, UNDECIDED};
 use biandan::analysis::{ReturnMap, Silent};
 use biandan::model::*;
+
+/// The basin over touchdown speed `xs` (m/s) × angle `ys` (degrees), at most
+/// `strides` strides per cell, the other settings their defaults.
+fn speed_angle_basin(map: &ReturnMap, z: &[f64; 4], xs: &[f64], ys: &[f64], strides: u32) -> Basin {
+    let opts = BasinOptions {
+        strides,
+        ..Default::default()
+    };
+    basin(
+        map,
+        z,
+        Field::Speed,
+        xs,
+        Field::AngleDeg,
+        ys,
+        &opts,
+        &Silent,
+    )
+    .unwrap()
+}
 
 #[test]
 fn a_basin_finds_the_gait_and_labels_every_cell() {
@@ -14,20 +34,7 @@ fn a_basin_finds_the_gait_and_labels_every_cell() {
     let z = Touchdown::chapter4().resolve(&p);
     let xs: Vec<f64> = (0..12).map(|i| 1.0 + i as f64 * 0.5).collect();
     let ys: Vec<f64> = (0..10).map(|i| -10.0 + i as f64 * 6.0).collect();
-    let b = basin(
-        &map,
-        &z,
-        Field::Speed,
-        &xs,
-        Field::AngleDeg,
-        &ys,
-        &BasinOptions {
-            strides: 200,
-            ..Default::default()
-        },
-        &Silent,
-    )
-    .unwrap();
+    let b = speed_angle_basin(&map, &z, &xs, &ys, 200);
     assert_eq!(b.labels.len(), 10);
     assert!(b.labels.iter().all(|r| r.len() == 12));
     assert_eq!(b.attractors.len(), 1, "{:?}", b.attractors);
@@ -42,20 +49,7 @@ fn a_basin_finds_the_gait_and_labels_every_cell() {
     // the cell at the chapter-4 start (3 m/s, 10.6°) is in the basin: nearest cell 3.0 m/s, 8°
     assert_eq!(b.labels[3][4], 0);
     // deterministic
-    let again = basin(
-        &map,
-        &z,
-        Field::Speed,
-        &xs,
-        Field::AngleDeg,
-        &ys,
-        &BasinOptions {
-            strides: 200,
-            ..Default::default()
-        },
-        &Silent,
-    )
-    .unwrap();
+    let again = speed_angle_basin(&map, &z, &xs, &ys, 200);
     assert_eq!(b, again);
 }
 
@@ -74,20 +68,7 @@ fn a_period_two_gait_is_an_attractor_with_its_whole_orbit() {
     let z = Touchdown::chapter4().resolve(&p);
     let xs: Vec<f64> = (0..5).map(|i| 2.5 + i as f64 * 0.05).collect();
     let ys: Vec<f64> = (0..5).map(|i| 19.0 + i as f64 * 0.75).collect();
-    let b = basin(
-        &map,
-        &z,
-        Field::Speed,
-        &xs,
-        Field::AngleDeg,
-        &ys,
-        &BasinOptions {
-            strides: 400,
-            ..Default::default()
-        },
-        &Silent,
-    )
-    .unwrap();
+    let b = speed_angle_basin(&map, &z, &xs, &ys, 400);
     assert_eq!(b.periods, vec![2], "{:?}", b.orbits);
     let orbit = &b.orbits[0];
     assert_eq!(orbit.len(), 2);

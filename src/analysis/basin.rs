@@ -8,7 +8,7 @@
 //! refined by Newton. Pass 2 labels every cell: the attractor its end point lies
 //! within `radius` of, `-1` if it fell, `-2` if undecided. Deterministic.
 //!
-//! Attractors may be periodic gaits of period up to [`MAX_PERIOD`]: a cell has
+//! Attractors may be periodic gaits of period up to [`super::fixed_point::MAX_PERIOD`]: a cell has
 //! settled on period `k` when its last `2k` states repeat with period `k` to
 //! `settle_tol` (and no smaller period does). Such an attractor is its whole
 //! orbit, refined by Newton on `Pᵏ`; a cell belongs to it when its end point lies
@@ -61,8 +61,8 @@ pub const FELL: i32 = -1;
 /// Label of a cell that neither fell nor reached an attractor.
 pub const UNDECIDED: i32 = -2;
 
-/// Longest period of an attractor recognized (as for fixed points).
-pub const MAX_PERIOD: usize = 16;
+/// Longest period of an attractor recognized, as for fixed points.
+const MAX_PERIOD: usize = super::fixed_point::MAX_PERIOD as usize;
 
 /// Settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -246,8 +246,10 @@ pub fn basin_from_ends(
             End::Periodic(o) => o.clone(),
             _ => continue,
         };
-        let end_point = orbit.last().cloned().unwrap_or_default();
-        if !orbits.iter().any(|o| near(o, &end_point)) {
+        let fresh = orbit
+            .last()
+            .is_some_and(|z| !orbits.iter().any(|o| near(o, z)));
+        if fresh {
             orbits.push(orbit);
         }
     }
@@ -268,8 +270,7 @@ pub fn basin_from_ends(
         let mut refined = vec![z];
         let mut whole = true;
         for _ in 1..k {
-            let last = refined.last().cloned().unwrap_or_default();
-            match map.apply(&last) {
+            match map.apply(&refined[refined.len() - 1]) {
                 Ok(next) if dist(&next, &refined[0]) < 1e-7 => break,
                 Ok(next) => refined.push(next),
                 Err(_) => {

@@ -16,6 +16,10 @@ use super::{AnalysisError, Progress};
 use crate::model::{summarize, Failure, StrideRecord, Summary};
 use nalgebra::DMatrix;
 
+/// Longest period of a gait that is detected or solved for (strides); basins
+/// recognise attractors up to it too.
+pub const MAX_PERIOD: u32 = 16;
+
 /// How to take the Jacobian of the return map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum JacobianMethod {
@@ -56,7 +60,7 @@ impl Default for FixedPointOptions {
     fn default() -> Self {
         FixedPointOptions {
             period: None,
-            max_period: 16,
+            max_period: MAX_PERIOD,
             settle_strides: 200,
             settle_tol: 1e-6,
             tol: 1e-9,

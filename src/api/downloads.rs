@@ -318,6 +318,11 @@ pub fn check_metric(y: &str) -> Result<(), ApiError> {
     }
 }
 
+/// Colours of branches and attractors, in order.
+const PALETTE: [&str; 8] = [
+    "#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400", "#16a085", "#f39c12", "#2c3e50",
+];
+
 /// The two touchdown fields of a basin's axes, from its (normalized) request.
 fn basin_axes(rec: &JobRecord) -> (String, String) {
     let field = |axis: &str| {
@@ -333,9 +338,6 @@ fn basin_axes(rec: &JobRecord) -> (String, String) {
 /// first touchdown state and period), grey where the gait fell, pale where
 /// undecided — thesis Figures 5.8 and 5.9.
 fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
-    const COLORS: [&str; 8] = [
-        "#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400", "#16a085", "#f39c12", "#2c3e50",
-    ];
     let mut categories: Vec<Category> = r
         .attractors
         .iter()
@@ -347,7 +349,7 @@ fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
                 r.periods.get(i).copied().unwrap_or(1)
             ),
             detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
-            color: COLORS[i % COLORS.len()],
+            color: PALETTE[i % PALETTE.len()],
         })
         .collect();
     categories.push(Category {
@@ -409,7 +411,7 @@ fn metric_of(p: &SweepPointDto, y: &str) -> Option<f64> {
 /// Every multiplier's modulus along each branch: one curve per position in the
 /// order by real part ([`by_real_part`]), solid for the first, dashed after; the
 /// unit circle's |λ| = 1 as a grey line.
-fn multipliers_chart(r: &ContinuationResult, colors: &[&'static str]) -> Chart {
+fn multipliers_chart(r: &ContinuationResult) -> Chart {
     let mut series = vec![];
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -437,7 +439,7 @@ fn multipliers_chart(r: &ContinuationResult, colors: &[&'static str]) -> Chart {
                 label: format!("branch {i} · |λ{}|", k + 1),
                 x,
                 y,
-                color: colors[i % colors.len()],
+                color: PALETTE[i % PALETTE.len()],
                 dashed: k > 0,
             });
         }
@@ -599,9 +601,8 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
                     "a continuation has no {y}; plot max_modulus or a fixed-point field"
                 )));
             }
-            let colors = ["#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400"];
             if y == MULTIPLIERS {
-                return Ok(multipliers_chart(&r, &colors).svg());
+                return Ok(multipliers_chart(&r).svg());
             }
             let series = r
                 .branches
@@ -621,7 +622,7 @@ pub fn svg(rec: &JobRecord, y: Option<&str>) -> Result<String, ApiError> {
                             .unwrap_or(f64::NAN)
                         })
                         .collect(),
-                    color: colors[i % colors.len()],
+                    color: PALETTE[i % PALETTE.len()],
                     dashed: false,
                 })
                 .collect();

@@ -6,6 +6,7 @@ use super::error::ApiError;
 use super::model_dto::{InitialDto, ModelDto, TouchdownDto};
 use super::types::*;
 use crate::analysis::continuation::{continue_with_seeds, ContinuationOptions, Seed};
+use crate::analysis::fixed_point::MAX_PERIOD;
 use crate::analysis::{
     find_fixed_point, AnalysisError, FixedPointOptions, JacobianMethod, Progress, ReturnMap,
     Stability,
@@ -218,15 +219,22 @@ pub struct FixedPointPlan {
     pub normalized: FixedPointRequest,
 }
 
+/// A requested `period` (strides): 1 to the analysis's longest.
+fn check_period(k: u32) -> Result<(), ApiError> {
+    if (1..=MAX_PERIOD).contains(&k) {
+        Ok(())
+    } else {
+        Err(ApiError::field(
+            "period",
+            format!("must be in [1, {MAX_PERIOD}], got {k}"),
+        ))
+    }
+}
+
 pub fn plan_fixed_point(req: &FixedPointRequest) -> Result<FixedPointPlan, ApiError> {
     let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     if let Some(k) = req.period {
-        if !(1..=16).contains(&k) {
-            return Err(ApiError::field(
-                "period",
-                format!("must be in [1, 16], got {k}"),
-            ));
-        }
+        check_period(k)?;
     }
     let tol = req.tolerance.unwrap_or(1e-10);
     check_range("tolerance", tol, limits::MIN_TOLERANCE, 1e-6)?;
@@ -360,12 +368,7 @@ pub fn plan_continuation(req: &ContinuationRequest) -> Result<ContinuationPlan, 
     let (model, params, initial, touchdown) = common_model(&req.model, &req.initial)?;
     check_parameter("parameter", &req.parameter, &params)?;
     let period = req.period.unwrap_or(1);
-    if !(1..=16).contains(&period) {
-        return Err(ApiError::field(
-            "period",
-            format!("must be in [1, 16], got {period}"),
-        ));
-    }
+    check_period(period)?;
     let (a, b) = (req.range.start, req.range.stop);
     if !a.is_finite() {
         return Err(ApiError::field("range.start", "must be a finite number"));

@@ -120,6 +120,20 @@ const ROOT_MAX_ITER: usize = 300;
 /// Regula falsi iterations without the bracket halving before a bisection step.
 const ROOT_BISECT_AFTER: u32 = 3;
 
+/// DOP853 stages `s…` from the step start `(t0, base)` with step `h`: each
+/// `kₛ = f(t0 + cₛh, base + h Σⱼ aₛⱼ kⱼ)` into `k[s]`, using `ys` as scratch. One
+/// expansion per stage, so that each row of the tableau is a constant where it is
+/// used: its zero weights and the loop over it vanish at compile time (a loop
+/// over the stages would read the row at run time).
+macro_rules! dp8_stages {
+    ($sys:expr, $k:expr, $ys:ident, $base:expr, $t0:expr, $h:expr; $($s:literal)*) => {$(
+        combine(&mut $ys, $base, $h, &DP8_A[$s], &$k);
+        let mut ks = [0.0; N];
+        $sys.rhs($t0 + DP8_C[$s] * $h, &$ys, &mut ks);
+        $k[$s] = ks;
+    )*};
+}
+
 /// An adaptive embedded Runge–Kutta solver with dense output over its last step.
 #[derive(Clone, Debug)]
 pub struct Solver<const N: usize> {
@@ -350,18 +364,7 @@ impl<const N: usize> Solver<N> {
     fn attempt_dp8<S: OdeSystem<N>>(&mut self, sys: &S, h: f64, y_new: &mut [f64; N]) -> f64 {
         self.k[0] = self.f;
         let mut ys = [0.0; N];
-        // One expansion per stage, so that each row of the tableau is a constant
-        // where it is used: its zero weights and the loop over it vanish at
-        // compile time (a loop over the stages would read the row at run time).
-        macro_rules! stage {
-            ($($s:literal)*) => {$(
-                combine(&mut ys, &self.y, h, &DP8_A[$s], &self.k);
-                let mut ks = [0.0; N];
-                sys.rhs(self.t + DP8_C[$s] * h, &ys, &mut ks);
-                self.k[$s] = ks;
-            )*};
-        }
-        stage!(1 2 3 4 5 6 7 8 9 10 11);
+        dp8_stages!(sys, self.k, ys, &self.y, self.t, h; 1 2 3 4 5 6 7 8 9 10 11);
         combine(y_new, &self.y, h, &DP8_A[12], &self.k);
         let mut k12 = [0.0; N];
         sys.rhs(self.t + h, y_new, &mut k12);
@@ -411,16 +414,7 @@ impl<const N: usize> Solver<N> {
             }
             Method::Dop853 => {
                 let mut ys = [0.0; N];
-                // unrolled as in `attempt_dp8`
-                macro_rules! stage {
-                    ($($s:literal)*) => {$(
-                        combine(&mut ys, &y0, h, &DP8_A[$s], &self.k);
-                        let mut ks = [0.0; N];
-                        sys.rhs(self.t0 + DP8_C[$s] * h, &ys, &mut ks);
-                        self.k[$s] = ks;
-                    )*};
-                }
-                stage!(13 14 15);
+                dp8_stages!(sys, self.k, ys, &y0, self.t0, h; 13 14 15);
                 self.stats.rhs_evals += 3;
                 for i in 0..N {
                     let dy = y1[i] - y0[i];
