@@ -1222,6 +1222,23 @@ async fn basin_jobs_label_the_grid() {
         .collect();
     assert_eq!(svg.contains(">fell<"), labels.contains(&-1));
     assert_eq!(svg.contains(">undecided<"), labels.contains(&-2));
+    // the default model (Kram's runner, multipliers of modulus 0.98): no cell
+    // settles within the default 60 strides, yet its gait is found and the cells
+    // on their way to it are labelled (the README's example)
+    let body = r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},
+                   "y": {"field": "angle_deg", "range": {"start": 5, "stop": 25}}, "resolution": [4, 3]}"#;
+    let job = call(&app, waiting("/v1/basins", body)).await.json();
+    let r = &job["result"];
+    assert_eq!(r["periods"], json!([1]), "{r}");
+    assert!((r["attractors"][0]["speed"].as_f64().unwrap() - 3.069).abs() < 0.01);
+    let labels: Vec<i64> = r["labels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_i64().unwrap()))
+        .collect();
+    assert!(labels.iter().all(|l| *l == 0 || *l == -1), "{labels:?}");
+    assert!(labels.contains(&0));
     // a range across most of the doubles (found by schema fuzzing): every grid
     // value stays a number, so the result and its downloads stay well-formed
     let body = r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},

@@ -87,3 +87,112 @@ fn a_period_two_gait_is_an_attractor_with_its_whole_orbit() {
     );
     assert!(labels.iter().all(|l| *l == 0 || *l == FELL), "{labels:?}");
 }
+
+/// Distance within which an iterated cell counts as having arrived: 1000 ×
+/// the basin's settle tolerance is still far inside any capture region.
+const ARRIVED: f64 = 1e-6;
+
+/// Iterates the map `n` strides from `z`; `None` if the gait falls.
+fn iterate(map: &ReturnMap, z: &[f64], n: u32) -> Option<Vec<f64>> {
+    let mut z = z.to_vec();
+    for _ in 0..n {
+        z = map.apply(&z).ok()?;
+    }
+    Some(z)
+}
+
+fn max_dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Every labelled cell of `b` (speed × angle grid over `z`), iterated `n`
+/// strides, ends within [`ARRIVED`] of the attractor it is labelled with.
+fn every_labelled_cell_arrives(map: &ReturnMap, z: &[f64; 4], b: &Basin, n: u32) {
+    for (iy, row) in b.labels.iter().enumerate() {
+        for (ix, &l) in row.iter().enumerate() {
+            if l < 0 {
+                continue;
+            }
+            let mut start = z.to_vec();
+            start[0] = b.x[ix];
+            start[1] = b.y[iy].to_radians();
+            let end = iterate(map, &start, n).expect("a labelled cell does not fall");
+            let d = max_dist(&end, &b.attractors[l as usize]);
+            assert!(
+                d < ARRIVED,
+                "cell ({ix}, {iy}) labelled {l}: {d:e} away after {n} strides"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_slowly_converging_gait_is_found_and_the_cells_on_their_way_to_it_are_labelled() {
+    // the kram preset (B = 1.77): a complex pair of multipliers of modulus 0.98,
+    // so in 60 strides no cell settles or comes within the attraction radius …
+    let p = Preset::KramPoles.params();
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-9));
+    let z = Touchdown::chapter4().resolve(&p);
+    let start = [3.0, 10.6f64.to_radians(), z[2], z[3]];
+    let fixed = iterate(&map, &start, 2000).unwrap();
+    let after_60 = iterate(&map, &start, 60).unwrap();
+    assert!(max_dist(&after_60, &fixed) > 10.0 * BasinOptions::default().radius);
+    let xs: Vec<f64> = (0..6).map(|i| 2.0 + i as f64 * 0.4).collect();
+    let ys: Vec<f64> = (0..5).map(|i| 5.0 + i as f64 * 5.0).collect();
+    let b = speed_angle_basin(&map, &z, &xs, &ys, 60);
+    // … yet the gait is found (Newton from a moving end: Table 6.2's B = 1.77 gait) …
+    assert_eq!(b.periods, vec![1], "{:?}", b.attractors);
+    assert!(max_dist(&b.attractors[0], &fixed) < ARRIVED);
+    assert!((b.attractors[0][0] - 3.069).abs() < 0.002 * 3.069);
+    assert!((b.attractors[0][1].to_degrees() - 16.72).abs() < 0.002 * 16.72);
+    // … every cell that does not fall is labelled with it (none undecided) …
+    let labels: Vec<i32> = b.labels.iter().flatten().copied().collect();
+    assert!(labels.iter().all(|l| *l == 0 || *l == FELL), "{labels:?}");
+    assert!(
+        labels.iter().filter(|l| **l == 0).count() >= 25,
+        "{labels:?}"
+    );
+    // … and rightly: iterated long enough, each one arrives there
+    every_labelled_cell_arrives(&map, &z, &b, 1500);
+}
+
+#[test]
+fn with_two_attractors_each_cell_arrives_at_the_one_it_is_labelled_with() {
+    // chapter 5 (B = 25) at K = 3513 N/m: the primary gait and the stable piece of
+    // the second branch past its fold (about 2.21 m/s, 28.7°) attract side by side
+    let p = Params {
+        suspension_stiffness: 3513.0,
+        suspension_damping: 25.0,
+        ..Preset::Ch5Stability.params()
+    };
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-9));
+    let mut z = Touchdown::chapter4().resolve(&p);
+    (z[2], z[3]) = (0.878, -1.71);
+    let xs: Vec<f64> = (0..8).map(|i| 2.0 + i as f64 * 0.2).collect();
+    let ys: Vec<f64> = (0..6).map(|i| 15.0 + i as f64 * 3.0).collect();
+    let b = speed_angle_basin(&map, &z, &xs, &ys, 60);
+    assert_eq!(b.periods, vec![1, 1], "{:?}", b.attractors);
+    let speeds: Vec<f64> = b.attractors.iter().map(|a| a[0]).collect();
+    assert!(speeds.iter().any(|v| (v - 3.32).abs() < 0.01), "{speeds:?}");
+    assert!(speeds.iter().any(|v| (v - 2.21).abs() < 0.01), "{speeds:?}");
+    let labels: Vec<i32> = b.labels.iter().flatten().copied().collect();
+    assert!(labels.contains(&0) && labels.contains(&1), "{labels:?}");
+    every_labelled_cell_arrives(&map, &z, &b, 400);
+}
+
+#[test]
+fn the_lyapunov_matrix_solves_its_equation_and_exists_only_for_a_stable_map() {
+    use biandan::analysis::basin::lyapunov;
+    use nalgebra::DMatrix;
+    // a rotation scaled by 0.9 coupled to a fast mode: stable, not normal
+    let j = DMatrix::from_row_slice(3, 3, &[0.0, -0.9, 0.5, 0.9, 0.0, 0.3, 0.0, 0.0, 0.2]);
+    let q = [1.0, 2.0, 100.0];
+    let p = lyapunov(&j, &q).expect("stable");
+    let r = j.transpose() * &p * &j - &p + DMatrix::from_diagonal(&q.to_vec().into());
+    assert!(r.amax() < 1e-10 * p.amax(), "residual {r}");
+    assert!((&p - p.transpose()).amax() < 1e-12 * p.amax());
+    assert!(p.clone().cholesky().is_some(), "positive definite");
+    // a multiplier outside the unit circle: no quadratic Lyapunov function
+    let unstable = DMatrix::from_row_slice(2, 2, &[1.2, 0.0, 0.3, 0.5]);
+    assert!(lyapunov(&unstable, &[1.0, 1.0]).is_none());
+}

@@ -6,17 +6,38 @@
 //! less than `settle_tol` (settled) or the gait falls. Attractors are the
 //! clusters of settled end points (greedy, in grid order, radius `radius`), each
 //! refined by Newton. Pass 2 labels every cell: the attractor its end point lies
-//! within `radius` of, `-1` if it fell, `-2` if undecided. Deterministic.
+//! within `radius` of (or in the capture region of, below), `-1` if it fell, `-2`
+//! if undecided. Deterministic.
 //!
 //! Attractors may be periodic gaits of period up to [`super::fixed_point::MAX_PERIOD`]: a cell has
 //! settled on period `k` when its last `2k` states repeat with period `k` to
 //! `settle_tol` (and no smaller period does). Such an attractor is its whole
 //! orbit, refined by Newton on `Pᵏ`; a cell belongs to it when its end point lies
 //! within `radius` of any point of the orbit.
+//!
+//! Slowly converging gaits. A stable gait whose multipliers lie near the unit
+//! circle (the kram preset at B = 1.77: a complex pair of modulus 0.98, Table 6.2)
+//! is approached by ~2 % per stride, so within `strides` no cell settles or comes
+//! within `radius`. Two additions make such a basin answer:
+//! - *discovery*: from end points still moving and not yet accounted for, in grid
+//!   order, Newton on `P(z) − z` (at most [`MAX_DISCOVERY`] tries); a converged
+//!   point whose multipliers are all inside the unit circle is an attractor;
+//! - *capture*: each stable period-1 attractor `z*` with Jacobian `J` gets the
+//!   quadratic Lyapunov function `V(e) = eᵀPe` of its linearization
+//!   (`JᵀPJ − P = −I`, so `V(Je) = V(e) − |e|²`) and an estimated capture region
+//!   `V(z − z*) < c`: the largest level of the ladder `c = (r₀ 2ʲ)²` at which
+//!   every sampled point of that level and of all smaller ones moved inward under
+//!   one stride of the real map, by at least half the share the linearization
+//!   guarantees (see [`capture_region`]). V decreases along orbits inside it, so
+//!   an orbit that enters it stays and converges: a cell whose end point lies in
+//!   it is labelled with the attractor. This is an estimate from samples (as
+//!   regions of attraction are in practice), not a proof; the tests check it by
+//!   iterating captured cells to convergence.
 
-use super::fixed_point::{newton, FixedPointOptions};
+use super::fixed_point::{jacobian, multipliers, newton, FixedPointOptions, JacobianMethod};
 use super::return_map::{MapError, ReturnMap};
 use super::{AnalysisError, Progress};
+use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -63,6 +84,30 @@ pub const UNDECIDED: i32 = -2;
 
 /// Longest period of an attractor recognized, as for fixed points.
 const MAX_PERIOD: usize = super::fixed_point::MAX_PERIOD as usize;
+
+/// Newton tries at most from end points still moving (discovery of slowly
+/// converging attractors): bounds pass 2 at a few thousand strides.
+pub const MAX_DISCOVERY: usize = 8;
+/// A Newton-refined point is a gait when `|Pᵏ(z) − z|∞` is below this
+/// (100 × the Newton tolerance: a refinement that stalled above it is not one).
+const REFINED_TOL: f64 = 1e-7;
+/// The smallest capture level tried, as `√V`: small enough that the
+/// linearization holds (relative remainder ~1e-4), large enough that
+/// integration error (~rtol) is a negligible part of the step.
+const CAPTURE_R0: f64 = 1e-4;
+/// Doublings of the capture level tried above [`CAPTURE_R0`] (up to `√V` ≈ 6.6).
+const CAPTURE_DOUBLINGS: u32 = 16;
+/// A sampled point counts as moving inward when one stride takes at least this
+/// share of the decrease the linearization guarantees (`|e|²` of `V(e)`, at
+/// least `V(e)/λ_max(P)`).
+const DECREASE_SHARE: f64 = 0.5;
+/// Bisections of the capture level between the last ladder level that passed
+/// and the first that failed (each halves the gap in `log r`: 3 leave a factor
+/// 2^(1/8) in `r`).
+const CAPTURE_BISECTIONS: u32 = 3;
+/// Pseudo-random sample directions per level, besides the coordinate axes and
+/// the principal axes of `P` (both signs).
+const RANDOM_DIRECTIONS: usize = 16;
 
 /// Settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -290,7 +335,40 @@ pub fn basin_from_ends(
             kept.push(o);
         }
     }
-    let orbits = kept;
+    let mut orbits = kept;
+    // capture regions of the stable period-1 attractors that refined to a gait
+    let mut captures: Vec<Vec<Capture>> = orbits
+        .iter()
+        .map(|o| match o.as_slice() {
+            [z] if residual_below(map, z, REFINED_TOL) => {
+                stable_jacobian(map, z).map_or_else(Vec::new, |j| capture_regions(map, z, &j))
+            }
+            _ => Vec::new(),
+        })
+        .collect();
+    // discovery: slowly converging attractors from end points still moving
+    let mut tries = 0;
+    for e in &ends {
+        let End::Moving(z) = e else { continue };
+        if tries >= MAX_DISCOVERY {
+            break;
+        }
+        if orbits.iter().any(|o| near(o, z)) || captures.iter().flatten().any(|c| c.depth(z) < 1.0)
+        {
+            continue;
+        }
+        tries += 1;
+        let Ok((zs, res, _)) = newton(map, z, 1, &FixedPointOptions::default()) else {
+            continue;
+        };
+        if res >= REFINED_TOL || orbits.iter().any(|o| near(o, &zs)) {
+            continue;
+        }
+        if let Some(j) = stable_jacobian(map, &zs) {
+            captures.push(capture_regions(map, &zs, &j));
+            orbits.push(vec![zs]);
+        }
+    }
     let label = |e: &End| -> i32 {
         let z = match e {
             End::Fell => return FELL,
@@ -300,14 +378,30 @@ pub fn basin_from_ends(
                 None => return UNDECIDED,
             },
         };
-        orbits
+        let within_radius = orbits
             .iter()
             .enumerate()
             .filter_map(|(i, o)| {
                 let d = o.iter().map(|a| dist(a, z)).fold(f64::INFINITY, f64::min);
                 (d < opts.radius).then_some((i, d))
             })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        // else the capture region it lies deepest in (V / c smallest)
+        let captured = || {
+            captures
+                .iter()
+                .enumerate()
+                .map(|(i, cs)| {
+                    (
+                        i,
+                        cs.iter().map(|c| c.depth(z)).fold(f64::INFINITY, f64::min),
+                    )
+                })
+                .filter(|(_, d)| *d < 1.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        within_radius
+            .or_else(captured)
             .map_or(UNDECIDED, |(i, _)| i as i32)
     };
     let labels = (0..ys.len())
@@ -325,4 +419,168 @@ pub fn basin_from_ends(
         x: xs.to_vec(),
         y: ys.to_vec(),
     }
+}
+
+/// `|P(z) − z|∞ < tol`.
+fn residual_below(map: &ReturnMap, z: &[f64], tol: f64) -> bool {
+    map.apply(z).is_ok_and(|pz| dist(&pz, z) < tol)
+}
+
+/// The Jacobian of `P` at the gait `z` when all its multipliers lie inside the
+/// unit circle (and the model is not conservative: there one multiplier is 1).
+fn stable_jacobian(map: &ReturnMap, z: &[f64]) -> Option<DMatrix<f64>> {
+    if map.params.conservative() {
+        return None;
+    }
+    let j = jacobian(map, z, 1, JacobianMethod::Central).ok()?;
+    let m = multipliers(&j);
+    (!m.is_empty() && m.iter().all(|m| m.modulus < 1.0)).then_some(j)
+}
+
+/// The solution `P` of the discrete Lyapunov equation `JᵀPJ − P = −I`
+/// (Kronecker form `(Jᵀ ⊗ Jᵀ − I) vec P = −vec I`), symmetric positive definite
+/// when every eigenvalue of `J` lies inside the unit circle; `None` otherwise.
+pub fn lyapunov(j: &DMatrix<f64>, q: &[f64]) -> Option<DMatrix<f64>> {
+    let n = j.nrows();
+    let jt = j.transpose();
+    let a = jt.kronecker(&jt) - DMatrix::<f64>::identity(n * n, n * n);
+    let rhs = -DVector::from_column_slice(
+        DMatrix::<f64>::from_diagonal(&DVector::from_column_slice(q)).as_slice(),
+    );
+    let x = a.lu().solve(&rhs)?;
+    let p = DMatrix::from_column_slice(n, n, x.as_slice());
+    let p = (&p + p.transpose()) * 0.5;
+    (p.iter().all(|v| v.is_finite()) && p.clone().cholesky().is_some()).then_some(p)
+}
+
+/// A stable period-1 attractor's estimated capture region `V(z − z*) < level`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Capture {
+    /// The attractor.
+    pub z: Vec<f64>,
+    /// The Lyapunov matrix of its linearization.
+    pub p: DMatrix<f64>,
+    /// The level `c` (units of `V`: those of `|e|²`, mixed as the section's).
+    pub level: f64,
+}
+
+impl Capture {
+    fn v(&self, z: &[f64]) -> f64 {
+        let e = DVector::from_iterator(self.z.len(), z.iter().zip(&self.z).map(|(a, b)| a - b));
+        (e.transpose() * &self.p * &e)[(0, 0)]
+    }
+    /// `V(z − z*) / c`: below 1 inside the region.
+    pub fn depth(&self, z: &[f64]) -> f64 {
+        self.v(z) / self.level
+    }
+}
+
+/// Sample directions (unit vectors) for the capture test in `n` dimensions: the
+/// coordinate axes, the principal axes of `p`, and [`RANDOM_DIRECTIONS`]
+/// fixed pseudo-random ones, each with both signs. Deterministic.
+fn directions(p: &DMatrix<f64>) -> Vec<DVector<f64>> {
+    let n = p.nrows();
+    let mut out: Vec<DVector<f64>> = Vec::new();
+    for i in 0..n {
+        let mut d = DVector::zeros(n);
+        d[i] = 1.0;
+        out.push(d);
+    }
+    let eig = p.clone().symmetric_eigen();
+    out.extend(eig.eigenvectors.column_iter().map(|c| c.into_owned()));
+    // xorshift64*, fixed seed: the same directions every run
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..RANDOM_DIRECTIONS {
+        out.push(DVector::from_iterator(n, (0..n).map(|_| next())));
+    }
+    let mut both = Vec::with_capacity(2 * out.len());
+    for d in out {
+        let norm = d.norm();
+        if norm > 0.0 && norm.is_finite() {
+            let d = d / norm;
+            both.push(-&d);
+            both.push(d);
+        }
+    }
+    both
+}
+
+/// The estimated capture regions of the stable gait `z` with Jacobian `j`: one
+/// per weighting `Q` of the Lyapunov equation — `Q = I`, and `Q = I + 99 eᵢeᵢᵀ`
+/// for each coordinate `i` (a heavier weight on `i` shortens the ellipsoid
+/// along `i` and so lets it reach further along the others). Each sublevel set
+/// on which `V` decreases is forward invariant, so their union is too: a cell in
+/// any of them converges to `z`.
+pub fn capture_regions(map: &ReturnMap, z: &[f64], j: &DMatrix<f64>) -> Vec<Capture> {
+    let n = z.len();
+    (0..=n)
+        .filter_map(|i| {
+            let q: Vec<f64> = (0..n)
+                .map(|k| if k + 1 == i { 100.0 } else { 1.0 })
+                .collect();
+            capture_region(map, z, j, &q)
+        })
+        .collect()
+}
+
+/// The estimated capture region of the stable gait `z` with Jacobian `j` for
+/// the weighting `q` (the diagonal of `Q`): the largest level `c = r²` such that
+/// at it and at every smaller level tried — the ladder `r = CAPTURE_R0 · 2ʲ`
+/// (`j ≤ CAPTURE_DOUBLINGS`), then [`CAPTURE_BISECTIONS`] bisections (in `log r`)
+/// between the last level that passed and the first that failed — each sampled
+/// point `z + e` with `V(e) = r²` is admissible, does not fall in one stride, and
+/// lands at `e'` with `V(e') ≤ V(e) − DECREASE_SHARE · q_min V(e)/λ_max(P)` (the
+/// linearization guarantees `V(Je) = V(e) − eᵀQe ≤ V(e) − q_min V(e)/λ_max(P)`). `None` when even the
+/// smallest level fails (or `P` does not exist).
+pub fn capture_region(map: &ReturnMap, z: &[f64], j: &DMatrix<f64>, q: &[f64]) -> Option<Capture> {
+    let p = lyapunov(j, q)?;
+    let lmax = p.clone().symmetric_eigen().eigenvalues.max();
+    let keep = 1.0 - DECREASE_SHARE * q.iter().fold(f64::INFINITY, |m, v| m.min(*v)) / lmax;
+    let dirs = directions(&p);
+    let cap = |level: f64| Capture {
+        z: z.to_vec(),
+        p: p.clone(),
+        level,
+    };
+    let inward = |r: f64| {
+        let c = cap(r * r);
+        // one stride per direction, in parallel (`all` answers the same either way)
+        dirs.par_iter().all(|d| {
+            let scale = r / (d.transpose() * &p * d)[(0, 0)].sqrt();
+            let zt: Vec<f64> = z.iter().zip(d.iter()).map(|(a, b)| a + scale * b).collect();
+            map.admissible(&zt)
+                && map.apply(&zt).is_ok_and(|next| {
+                    next.iter().all(|v| v.is_finite()) && c.v(&next) <= keep * c.v(&zt)
+                })
+        })
+    };
+    let mut passed: Option<f64> = None;
+    let mut failed: Option<f64> = None;
+    for step in 0..=CAPTURE_DOUBLINGS {
+        let r = CAPTURE_R0 * 2f64.powi(step as i32);
+        if !inward(r) {
+            failed = Some(r);
+            break;
+        }
+        passed = Some(r);
+    }
+    let mut lo = passed?;
+    let Some(mut hi) = failed else {
+        return Some(cap(lo * lo));
+    };
+    for _ in 0..CAPTURE_BISECTIONS {
+        let mid = (lo * hi).sqrt();
+        if inward(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(cap(lo * lo))
 }

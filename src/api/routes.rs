@@ -153,8 +153,12 @@ job_route!(
     "Basin of attraction on a 2-D grid of touchdown states.",
     "",
     "Each cell is iterated until it settles, falls, or `strides` run out;",
-    "attractors are found by clustering settled end points. Labels: attractor",
-    "index, -1 fell, -2 undecided.";
+    "attractors are found by clustering settled end points and, for slowly",
+    "converging gaits, by Newton from end points still moving. A cell belongs",
+    "to an attractor when its end point lies near it or inside its estimated",
+    "capture region (a sublevel set of the linearization's Lyapunov function on",
+    "which sampled points move inward). Labels: attractor index, -1 fell, -2",
+    "undecided.";
     post_basin, "/v1/basins", BasinRequest, JobKind::Basin
 );
 

@@ -1025,7 +1025,9 @@ pub struct BasinRequest {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct BasinResult {
     /// Attractors found, as touchdown states: periodic gaits of period 1–16 (for
-    /// period k, the first point of its orbit).
+    /// period k, the first point of its orbit). A stable period-1 gait that no
+    /// cell reached within `strides` (multipliers near the unit circle: the kram
+    /// preset's 0.98) is found by Newton from cells still moving toward it.
     pub attractors: Vec<TouchdownDto>,
     /// Each attractor's period (strides), in the order of `attractors`.
     #[serde(default)]
@@ -1035,7 +1037,11 @@ pub struct BasinResult {
     /// its end state lies near any point of the orbit.
     #[serde(default)]
     pub orbits: Vec<Vec<TouchdownDto>>,
-    /// `labels[iy][ix]`: attractor index, -1 fell, -2 undecided.
+    /// `labels[iy][ix]`: attractor index, -1 fell, -2 undecided. A cell has the
+    /// attractor's index when its end state lies within 1e-3 of the orbit, or
+    /// inside the attractor's estimated capture region: the largest sublevel set
+    /// of the quadratic Lyapunov function of its linearization on which sampled
+    /// states all moved inward under one stride (orbits entering it converge).
     pub labels: Vec<Vec<i32>>,
     /// Grid values along x and y (in the fields' units).
     pub x: Vec<f64>,
