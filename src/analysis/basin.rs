@@ -88,6 +88,10 @@ const MAX_PERIOD: usize = super::fixed_point::MAX_PERIOD as usize;
 /// Newton tries at most from end points still moving (discovery of slowly
 /// converging attractors): bounds pass 2 at a few thousand strides.
 pub const MAX_DISCOVERY: usize = 8;
+/// Attractors (in order) that get capture regions: each costs up to
+/// `(n + 1) · (CAPTURE_DOUBLINGS + 1 + CAPTURE_BISECTIONS) · 2 (2n + 16)` strides
+/// (≈ 4800 for n = 4), so a grid with many distinct attractors stays bounded.
+pub const MAX_CAPTURES: usize = 16;
 /// A Newton-refined point is a gait when `|Pᵏ(z) − z|∞` is below this
 /// (100 × the Newton tolerance: a refinement that stalled above it is not one).
 const REFINED_TOL: f64 = 1e-7;
@@ -337,10 +341,12 @@ pub fn basin_from_ends(
     }
     let mut orbits = kept;
     // capture regions of the stable period-1 attractors that refined to a gait
+    // (the first MAX_CAPTURES of them)
     let mut captures: Vec<Vec<Capture>> = orbits
         .iter()
-        .map(|o| match o.as_slice() {
-            [z] if residual_below(map, z, REFINED_TOL) => {
+        .enumerate()
+        .map(|(i, o)| match o.as_slice() {
+            [z] if i < MAX_CAPTURES && residual_below(map, z, REFINED_TOL) => {
                 stable_jacobian(map, z).map_or_else(Vec::new, |j| capture_regions(map, z, &j))
             }
             _ => Vec::new(),
@@ -365,7 +371,11 @@ pub fn basin_from_ends(
             continue;
         }
         if let Some(j) = stable_jacobian(map, &zs) {
-            captures.push(capture_regions(map, &zs, &j));
+            captures.push(if orbits.len() < MAX_CAPTURES {
+                capture_regions(map, &zs, &j)
+            } else {
+                Vec::new()
+            });
             orbits.push(vec![zs]);
         }
     }
