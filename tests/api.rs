@@ -1186,7 +1186,7 @@ async fn basin_jobs_label_the_grid() {
     let id = job["id"].as_str().unwrap();
     let csv = ok_text(&app, &format!("/v1/jobs/{id}/result.csv")).await;
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "speed (m/s),angle_deg (deg),label,period");
+    assert_eq!(lines[0], "speed (m/s),angle_deg (deg),label,period,arrived");
     assert_eq!(lines.len(), 1 + 30);
     for (k, line) in lines[1..].iter().enumerate() {
         let cells: Vec<&str> = line.split(',').collect();
@@ -1202,6 +1202,10 @@ async fn basin_jobs_label_the_grid() {
         let label = r["labels"][iy][ix].as_i64().unwrap();
         assert_eq!(cells[2].parse::<i64>().unwrap(), label);
         assert_eq!(cells[3], if label >= 0 { "1" } else { "" }, "{line}");
+        let arrived = r["arrived"][iy][ix].as_bool().unwrap();
+        assert_eq!(cells[4], if arrived { "1" } else { "0" }, "{line}");
+        // B = 100 (multipliers ≤ 0.38): every labelled cell arrives in 150 strides
+        assert_eq!(arrived, label >= 0, "{line}");
     }
     // the map: a legend entry for the attractor and for the cells that fell
     let svg = ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;
@@ -1239,6 +1243,12 @@ async fn basin_jobs_label_the_grid() {
         .collect();
     assert!(labels.iter().all(|l| *l == 0 || *l == -1), "{labels:?}");
     assert!(labels.contains(&0));
+    // … by its capture region: none has arrived yet
+    let arrived = r["arrived"].as_array().unwrap();
+    assert!(arrived
+        .iter()
+        .flat_map(|row| row.as_array().unwrap())
+        .all(|a| a == &json!(false)));
     // a range across most of the doubles (found by schema fuzzing): every grid
     // value stays a number, so the result and its downloads stay well-formed
     let body = r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},

@@ -46,6 +46,12 @@ fn a_basin_finds_the_gait_and_labels_every_cell() {
     assert!(labels
         .iter()
         .all(|l| *l == 0 || *l == FELL || *l == UNDECIDED));
+    // B = 100 (multipliers ≤ 0.38): every labelled cell has arrived in 200 strides
+    for (row, arrived) in b.labels.iter().zip(&b.arrived) {
+        for (l, a) in row.iter().zip(arrived) {
+            assert_eq!(*a, *l >= 0);
+        }
+    }
     // the cell at the chapter-4 start (3 m/s, 10.6°) is in the basin: nearest cell 3.0 m/s, 8°
     assert_eq!(b.labels[3][4], 0);
     // deterministic
@@ -152,6 +158,9 @@ fn a_slowly_converging_gait_is_found_and_the_cells_on_their_way_to_it_are_labell
         labels.iter().filter(|l| **l == 0).count() >= 25,
         "{labels:?}"
     );
+    // none has come within the radius yet: the labels are the capture regions'
+    assert_eq!(b.arrived.len(), b.labels.len());
+    assert!(b.arrived.iter().flatten().all(|a| !a));
     // … and rightly: iterated long enough, each one arrives there
     every_labelled_cell_arrives(&map, &z, &b, 1500);
 }

@@ -145,6 +145,10 @@ pub struct Basin {
     pub periods: Vec<u32>,
     /// `labels[iy][ix]`.
     pub labels: Vec<Vec<i32>>,
+    /// `arrived[iy][ix]`: the cell's end point lies within `radius` of its
+    /// attractor's orbit; `false` where the label comes from a capture region
+    /// (the cell is on its way), and for cells that fell or are undecided.
+    pub arrived: Vec<Vec<bool>>,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
 }
@@ -379,13 +383,14 @@ pub fn basin_from_ends(
             orbits.push(vec![zs]);
         }
     }
-    let label = |e: &End| -> i32 {
+    // (label, arrived)
+    let label = |e: &End| -> (i32, bool) {
         let z = match e {
-            End::Fell => return FELL,
+            End::Fell => return (FELL, false),
             End::Settled(z) | End::Moving(z) => &z[..],
             End::Periodic(o) => match o.last() {
                 Some(z) => &z[..],
-                None => return UNDECIDED,
+                None => return (UNDECIDED, false),
             },
         };
         let within_radius = orbits
@@ -410,22 +415,35 @@ pub fn basin_from_ends(
                 .filter(|(_, d)| *d < 1.0)
                 .min_by(|a, b| a.1.total_cmp(&b.1))
         };
-        within_radius
-            .or_else(captured)
-            .map_or(UNDECIDED, |(i, _)| i as i32)
+        match within_radius {
+            Some((i, _)) => (i as i32, true),
+            None => captured().map_or((UNDECIDED, false), |(i, _)| (i as i32, false)),
+        }
     };
-    let labels = (0..ys.len())
+    let cells: Vec<Vec<(i32, bool)>> = (0..ys.len())
         .map(|iy| {
             (0..xs.len())
-                .map(|ix| ends.get(iy * xs.len() + ix).map_or(UNDECIDED, label))
+                .map(|ix| {
+                    ends.get(iy * xs.len() + ix)
+                        .map_or((UNDECIDED, false), label)
+                })
                 .collect()
         })
+        .collect();
+    let labels = cells
+        .iter()
+        .map(|r| r.iter().map(|c| c.0).collect())
+        .collect();
+    let arrived = cells
+        .iter()
+        .map(|r| r.iter().map(|c| c.1).collect())
         .collect();
     Basin {
         attractors: orbits.iter().map(|o| o[0].clone()).collect(),
         periods: orbits.iter().map(|o| o.len() as u32).collect(),
         orbits,
         labels,
+        arrived,
         x: xs.to_vec(),
         y: ys.to_vec(),
     }

@@ -205,6 +205,7 @@ fn result(plan: &BasinPlan, map: &ReturnMap, b: Basin) -> BasinResult {
             })
             .collect(),
         labels: b.labels,
+        arrived: b.arrived,
         x: b.x,
         y: b.y,
     }

@@ -275,16 +275,22 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
         JobKind::Basin => {
             let r: BasinResult = parse(result)?;
             let (xf, yf) = basin_axes(rec);
-            let _ = writeln!(out, "{},{},label,period", col(&xf), col(&yf));
+            let _ = writeln!(out, "{},{},label,period,arrived", col(&xf), col(&yf));
             for (iy, row) in r.labels.iter().enumerate() {
                 for (ix, label) in row.iter().enumerate() {
                     let period = usize::try_from(*label)
                         .ok()
                         .and_then(|a| r.periods.get(a))
                         .map_or(String::new(), |k| k.to_string());
+                    // empty for results stored before the field existed
+                    let arrived = r
+                        .arrived
+                        .get(iy)
+                        .and_then(|row| row.get(ix))
+                        .map_or("", |a| if *a { "1" } else { "0" });
                     let _ = writeln!(
                         out,
-                        "{},{},{label},{period}",
+                        "{},{},{label},{period},{arrived}",
                         num(r.x.get(ix).copied()),
                         num(r.y.get(iy).copied())
                     );

@@ -1043,6 +1043,11 @@ pub struct BasinResult {
     /// of the quadratic Lyapunov function of its linearization on which sampled
     /// states all moved inward under one stride (orbits entering it converge).
     pub labels: Vec<Vec<i32>>,
+    /// `arrived[iy][ix]`: whether the cell's end state came within 1e-3 of its
+    /// attractor's orbit; `false` where its label comes from the capture region
+    /// (the cell is on its way there), and where it fell or is undecided.
+    #[serde(default)]
+    pub arrived: Vec<Vec<bool>>,
     /// Grid values along x and y (in the fields' units).
     pub x: Vec<f64>,
     pub y: Vec<f64>,
