@@ -61,7 +61,7 @@ fn a_basin_finds_the_gait_and_labels_every_cell() {
 
 #[test]
 fn a_period_two_gait_is_an_attractor_with_its_whole_orbit() {
-    // §5.4.1's lumped runner at τ = 197 N·m: past the period doubling near 198,
+    // §5.4.1's lumped runner at τ = 197 N·m: past the period doubling near 201,
     // iterating settles on a period-2 gait (two touchdown states in turn), which
     // a basin that knew only period 1 would call undecided everywhere
     let p = Params {

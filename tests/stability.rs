@@ -1,7 +1,7 @@
 //! Periodic gaits and their stability against the thesis (chapters 5 and 6).
 
 use biandan::analysis::continuation::{continue_branches, ContinuationOptions};
-use biandan::analysis::fixed_point::jacobian;
+use biandan::analysis::fixed_point::{jacobian, multipliers};
 use biandan::analysis::*;
 use biandan::model::*;
 
@@ -569,6 +569,53 @@ fn chapter_5_has_a_second_branch_born_at_a_fold_near_k_3300_and_unstable_up_to_a
         "second branch: fold at K = {:.0}, period doubling at {pds:?}, upper end at K = {k_end:.0}",
         folds[0]
     );
+    // the fold is located on the branch, where a real multiplier is +1 (not
+    // reported at the next point after it). (The period doubling near 4410 is
+    // located the same way, but there two real multipliers near −1 (−1.16 and
+    // −0.99) are about to meet, where eigenvalues are so sensitive that the
+    // central-difference and exact Jacobians disagree by 0.01–0.02 on them: no
+    // check at 1e-3 is meaningful there; the lumped runner's is, below.)
+    let fold = r.folds.iter().find(|f| f.branch == seeded[1]).unwrap();
+    let p = base.with("suspension_stiffness", fold.value).unwrap();
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-10));
+    let j = jacobian(&map, &fold.z, 1, JacobianMethod::Central).unwrap();
+    let at_fold = multipliers(&j)
+        .iter()
+        .filter(|m| m.im == 0.0)
+        .map(|m| (m.re - 1.0).abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(at_fold < LOCATED_MULTIPLIER_TOL, "|λ − 1| = {at_fold:e}");
+}
+
+/// How close to ±1 the critical multiplier is at a located fold or period
+/// doubling: the located point is within 1e-4 of a step of the root of the
+/// branch's test function, whose forward-difference Jacobian (step √rtol) is
+/// itself accurate to ~1e-5; the independent central-difference check adds
+/// ~1e-6. (Reported at the next point instead, as before, the error was ~0.03–0.1.)
+const LOCATED_MULTIPLIER_TOL: f64 = 1e-3;
+
+#[test]
+fn a_period_doubling_is_located_where_a_multiplier_passes_minus_one() {
+    // §5.4.1's lumped runner, continued down in τ with steps of 2 N·m (the
+    // step grows to 8 N·m on the flat branch): the period-1 gait's negative
+    // multiplier is −1.0093 at 201 N·m and −0.9785 at 202 N·m (Newton and
+    // central differences, point by point), so the period doubling is at
+    // ≈ 201.3 N·m
+    let r = single_mass_torque_continuation();
+    let pd = r
+        .period_doublings
+        .iter()
+        .find(|pd| (195.0..=210.0).contains(&pd.value))
+        .expect("a period doubling near 201 N·m");
+    assert!((pd.value - 201.3).abs() < 0.1, "located at {}", pd.value);
+    let map = ReturnMap::new(lumped_runner(pd.value), SimOptions::with_rtol(1e-10));
+    let j = jacobian(&map, &pd.z, 1, JacobianMethod::Central).unwrap();
+    let near = multipliers(&j)
+        .iter()
+        .filter(|m| m.im == 0.0)
+        .map(|m| (m.re + 1.0).abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(near < LOCATED_MULTIPLIER_TOL, "|λ + 1| = {near:e}");
 }
 
 /// At τ = 195 N·m the period-2 gait of §5.4.1 is so close to falling that a

@@ -8,7 +8,9 @@
 //! a chord-Newton corrector on `[G; tᵀ(u − u_pred)] = 0`, and step-size control.
 //! Folds show as a sign change of the tangent's `μ` component (a real multiplier
 //! through +1); period doubling as a sign change of `det(P_z + I)` (a real
-//! multiplier through −1). Where a branch ends (no gait, no convergence) the
+//! multiplier through −1); either is then located between the two points by
+//! regula falsi on the arclength (each trial point corrected onto the branch),
+//! not reported at the point after it. Where a branch ends (no gait, no convergence) the
 //! parameter range is scanned on in natural steps for the next branch; every
 //! scanned value without a gait is reported with its reason. The work is
 //! bounded: it always terminates.
@@ -128,7 +130,115 @@ impl Ctx<'_> {
         }
         Ok(j)
     }
+
+    /// The corrector: chord Newton with the Jacobian at the predictor `up` on
+    /// `[G(x); tᵀ(x − up)] = 0`. The corrected point and `G` there, or why not
+    /// (`None`: no convergence).
+    fn correct(&self, up: &[f64], t: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Option<Fail>> {
+        let n = up.len() - 1;
+        let mut x = up.to_vec();
+        let mut g = self.g(&x).map_err(Some)?;
+        let jj = self.jac(&x, &g).map_err(Some)?;
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        a.view_mut((0, 0), (n, n + 1)).copy_from(&jj);
+        for c2 in 0..=n {
+            a[(n, c2)] = t[c2];
+        }
+        for _ in 0..10 {
+            let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+            let arc: f64 = t
+                .iter()
+                .zip(x.iter().zip(up))
+                .map(|(ti, (xi, pi))| ti * (xi - pi))
+                .sum();
+            rhs.push(-arc);
+            let Some(dx) = solve(&a, &rhs) else { break };
+            x.iter_mut().zip(&dx).for_each(|(xi, d)| *xi += d);
+            g = self.g(&x).map_err(Some)?;
+            let gn = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let dn = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if gn < self.c.tol || (gn < 100.0 * self.c.tol && dn < 1e-12) {
+                return Ok((x, g));
+            }
+        }
+        Err(None)
+    }
+
+    /// Locates a bifurcation between the branch point `u` (tangent `t`) and the
+    /// next one, at arclength `ds` along `t`, where `test` changes sign (`f0` at
+    /// `u`, `f1` at the next point): regula falsi (Illinois) on the arclength
+    /// `s ∈ (0, ds)`, each trial point `u + s t` corrected onto the branch,
+    /// until the bracket is shorter than `LOCATE_TOL · ds` or after
+    /// `LOCATE_ITER` trials. `test` gets the trial point's `[G_z G_μ]` and its
+    /// tangent (oriented along `t`). The corrected point with the smallest
+    /// `|test|` and its Jacobian; `None` if no trial point could be corrected.
+    #[allow(clippy::too_many_arguments)]
+    fn locate(
+        &self,
+        u: &[f64],
+        t: &[f64],
+        ds: f64,
+        f0: f64,
+        f1: f64,
+        test: impl Fn(&DMatrix<f64>, &[f64]) -> f64,
+    ) -> Option<(Vec<f64>, DMatrix<f64>)> {
+        let (mut a, mut fa, mut b, mut fb) = (0.0, f0, ds, f1);
+        let mut best: Option<(f64, Vec<f64>, DMatrix<f64>)> = None;
+        let mut side = 0i8;
+        for _ in 0..LOCATE_ITER {
+            if (b - a).abs() < LOCATE_TOL * ds.abs() {
+                break;
+            }
+            let mut s = (a * fb - b * fa) / (fb - fa);
+            if !(s > a.min(b) && s < a.max(b)) {
+                s = 0.5 * (a + b);
+            }
+            let up: Vec<f64> = u.iter().zip(t).map(|(ui, ti)| ui + s * ti).collect();
+            let Ok((x, g)) = self.correct(&up, t) else {
+                break;
+            };
+            let Ok(j) = self.jac(&x, &g) else { break };
+            let Some(mut tn) = null_vector(&j) else {
+                break;
+            };
+            if tn.iter().zip(t).map(|(p, q)| p * q).sum::<f64>() < 0.0 {
+                tn.iter_mut().for_each(|v| *v = -*v);
+            }
+            let fs = test(&j, &tn);
+            if !fs.is_finite() {
+                break;
+            }
+            if best.as_ref().is_none_or(|(fbest, _, _)| fs.abs() < *fbest) {
+                best = Some((fs.abs(), x, j));
+            }
+            if fs == 0.0 {
+                break;
+            }
+            if (fs > 0.0) == (fb > 0.0) {
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                b = s;
+                fb = fs;
+                side = 1;
+            } else {
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                a = s;
+                fa = fs;
+                side = -1;
+            }
+        }
+        best.map(|(_, x, j)| (x, j))
+    }
 }
+
+/// Trials at most when locating a fold or period doubling between two points.
+const LOCATE_ITER: usize = 12;
+/// A located bifurcation's arclength bracket, relative to the step it lies in
+/// (1e-4 of a step of a few parameter units: the value to ~1e-4 of a unit).
+const LOCATE_TOL: f64 = 1e-4;
 
 /// Unit null vector of an `n × (n+1)` matrix.
 fn null_vector(j: &DMatrix<f64>) -> Option<Vec<f64>> {
@@ -328,44 +438,10 @@ pub fn continue_branches(
                 return Err(AnalysisError::Stopped);
             }
             let up: Vec<f64> = u.iter().zip(&t).map(|(a, b)| a + ds * b).collect();
-            // chord Newton with the Jacobian at the predictor
-            let mut x = up.clone();
-            let mut ok = None;
-            let mut fail = None;
-            match ctx.g(&x).and_then(|g| ctx.jac(&x, &g).map(|jj| (g, jj))) {
-                Err(f) => fail = Some(f),
-                Ok((mut g, jj)) => {
-                    let mut a = DMatrix::zeros(n + 1, n + 1);
-                    a.view_mut((0, 0), (n, n + 1)).copy_from(&jj);
-                    for c2 in 0..=n {
-                        a[(n, c2)] = t[c2];
-                    }
-                    for _ in 0..10 {
-                        let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
-                        let arc: f64 = t
-                            .iter()
-                            .zip(x.iter().zip(&up))
-                            .map(|(ti, (xi, pi))| ti * (xi - pi))
-                            .sum();
-                        rhs.push(-arc);
-                        let Some(dx) = solve(&a, &rhs) else { break };
-                        x.iter_mut().zip(&dx).for_each(|(xi, d)| *xi += d);
-                        match ctx.g(&x) {
-                            Ok(gn) => g = gn,
-                            Err(f) => {
-                                fail = Some(f);
-                                break;
-                            }
-                        }
-                        let gn = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                        let dn = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                        if gn < c.tol || (gn < 100.0 * c.tol && dn < 1e-12) {
-                            ok = Some(g.clone());
-                            break;
-                        }
-                    }
-                }
-            }
+            let (x, ok, fail) = match ctx.correct(&up, &t) {
+                Ok((x, g)) => (x, Some(g), None),
+                Err(f) => (up.clone(), None, f),
+            };
             let Some(gx) = ok else {
                 ds *= 0.5;
                 if ds < ds_min {
@@ -404,20 +480,27 @@ pub fn continue_branches(
                 break;
             }
             let pt = point(&ctx, &x, &jn);
-            if tn[n] * t[n] < 0.0 {
-                out.folds.push(Bifurcation {
-                    value: mu,
-                    z: pt.z.clone(),
-                    branch: branch_idx,
+            // a bifurcation between u and x, located on the branch (else
+            // reported at x)
+            let located = |found: Option<(Vec<f64>, DMatrix<f64>)>| {
+                let (value, z) = found.map_or((mu, pt.z.clone()), |(xb, _)| {
+                    (xb[n] * scale, xb[..n].to_vec())
                 });
+                Bifurcation {
+                    value,
+                    z,
+                    branch: branch_idx,
+                }
+            };
+            if tn[n] * t[n] < 0.0 {
+                // the tangent's μ component (oriented along t) through zero
+                let found = ctx.locate(&u, &t, ds, t[n], tn[n], |_, tt| tt[n]);
+                out.folds.push(located(found));
             }
             let dpd = det_plus_identity(&jn);
             if dpd * det_pd < 0.0 {
-                out.period_doublings.push(Bifurcation {
-                    value: mu,
-                    z: pt.z.clone(),
-                    branch: branch_idx,
-                });
+                let found = ctx.locate(&u, &t, ds, det_pd, dpd, |j, _| det_plus_identity(j));
+                out.period_doublings.push(located(found));
             }
             det_pd = dpd;
             furthest = if dir > 0.0 {

@@ -503,9 +503,13 @@ pub struct BranchDto {
     pub seed: Option<u32>,
 }
 
-/// A fold (a real multiplier through +1) or a period doubling (through −1).
+/// A fold (a real multiplier through +1) or a period doubling (through −1),
+/// located on the branch between the two points it lies between (regula falsi
+/// on the arclength, each trial point corrected onto the branch).
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 pub struct BifurcationDto {
+    /// The parameter value where the fold's tangent turns, or where
+    /// `det(P_z + I)` is zero.
     pub value: f64,
     pub fixed_point: TouchdownDto,
     /// Index into `branches`.
