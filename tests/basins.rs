@@ -205,3 +205,38 @@ fn the_lyapunov_matrix_solves_its_equation_and_exists_only_for_a_stable_map() {
     let unstable = DMatrix::from_row_slice(2, 2, &[1.2, 0.0, 0.3, 0.5]);
     assert!(lyapunov(&unstable, &[1.0, 1.0]).is_none());
 }
+
+#[test]
+fn a_basin_stops_in_its_second_pass_when_asked() {
+    use biandan::analysis::basin::{basin_ends, basin_from_ends};
+    use biandan::analysis::{AnalysisError, Progress};
+    struct Stop;
+    impl Progress for Stop {
+        fn report(&self, _: f64) -> bool {
+            false
+        }
+    }
+    // the default model: pass 2 has a gait to discover and a capture region to
+    // estimate (a few thousand strides), and asks before each
+    let p = Preset::KramPoles.params();
+    let map = ReturnMap::new(p, SimOptions::with_rtol(1e-9));
+    let z = Touchdown::chapter4().resolve(&p);
+    let (xs, ys) = ([2.5, 3.0, 3.5], [10.0, 15.0]);
+    let opts = BasinOptions::default();
+    let ends = basin_ends(
+        &map,
+        &z,
+        Field::Speed,
+        &xs,
+        Field::AngleDeg,
+        &ys,
+        &opts,
+        0..6,
+        &Silent,
+    )
+    .unwrap();
+    let stopped = basin_from_ends(&map, ends.clone(), &xs, &ys, &opts, &Stop);
+    assert_eq!(stopped, Err(AnalysisError::Stopped));
+    let done = basin_from_ends(&map, ends, &xs, &ys, &opts, &Silent).unwrap();
+    assert_eq!(done.periods, vec![1]);
+}

@@ -197,7 +197,7 @@ pub fn basin(
 ) -> Result<Basin, AnalysisError> {
     let n = xs.len() * ys.len();
     let ends = basin_ends(map, z_base, xf, xs, yf, ys, opts, 0..n, progress)?;
-    let b = basin_from_ends(map, ends, xs, ys, opts);
+    let b = basin_from_ends(map, ends, xs, ys, opts, progress)?;
     progress.report(1.0);
     Ok(b)
 }
@@ -281,14 +281,25 @@ pub fn basin_ends(
 }
 
 /// Pass 2: attractors from the settled ends (greedy clustering in grid order,
-/// each refined by Newton) and every cell's label. `ends` covers the whole grid.
+/// each refined by Newton), slowly converging ones by discovery, capture
+/// regions, and every cell's label. `ends` covers the whole grid. `progress` is
+/// asked (at 0.95) before each capture estimate and each discovery try.
 pub fn basin_from_ends(
     map: &ReturnMap,
     ends: Vec<End>,
     xs: &[f64],
     ys: &[f64],
     opts: &BasinOptions,
-) -> Basin {
+    progress: &dyn Progress,
+) -> Result<Basin, AnalysisError> {
+    // asked between the (bounded, but with slow strides long) steps below
+    let go_on = || {
+        if progress.report(0.95) {
+            Ok(())
+        } else {
+            Err(AnalysisError::Stopped)
+        }
+    };
     // cluster the settled end points in grid order: an end joins the first
     // attractor with a point of its orbit within `radius` of the end point
     let near = |orbit: &[Vec<f64>], z: &[f64]| orbit.iter().any(|a| dist(a, z) < opts.radius);
@@ -346,16 +357,16 @@ pub fn basin_from_ends(
     let mut orbits = kept;
     // capture regions of the stable period-1 attractors that refined to a gait
     // (the first MAX_CAPTURES of them)
-    let mut captures: Vec<Vec<Capture>> = orbits
-        .iter()
-        .enumerate()
-        .map(|(i, o)| match o.as_slice() {
+    let mut captures: Vec<Vec<Capture>> = Vec::with_capacity(orbits.len());
+    for (i, o) in orbits.iter().enumerate() {
+        captures.push(match o.as_slice() {
             [z] if i < MAX_CAPTURES && residual_below(map, z, REFINED_TOL) => {
+                go_on()?;
                 stable_jacobian(map, z).map_or_else(Vec::new, |j| capture_regions(map, z, &j))
             }
             _ => Vec::new(),
-        })
-        .collect();
+        });
+    }
     // discovery: slowly converging attractors from end points still moving
     let mut tries = 0;
     for e in &ends {
@@ -368,6 +379,7 @@ pub fn basin_from_ends(
             continue;
         }
         tries += 1;
+        go_on()?;
         let Ok((zs, res, _)) = newton(map, z, 1, &FixedPointOptions::default()) else {
             continue;
         };
@@ -438,7 +450,7 @@ pub fn basin_from_ends(
         .iter()
         .map(|r| r.iter().map(|c| c.1).collect())
         .collect();
-    Basin {
+    Ok(Basin {
         attractors: orbits.iter().map(|o| o[0].clone()).collect(),
         periods: orbits.iter().map(|o| o.len() as u32).collect(),
         orbits,
@@ -446,7 +458,7 @@ pub fn basin_from_ends(
         arrived,
         x: xs.to_vec(),
         y: ys.to_vec(),
-    }
+    })
 }
 
 /// `|P(z) − z|∞ < tol`.

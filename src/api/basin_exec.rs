@@ -160,7 +160,11 @@ fn end_of(v: &Value) -> Option<End> {
 }
 
 /// Joins the chunks' first passes (by index) and runs the second pass.
-pub fn assemble_basin(plan: &BasinPlan, parts: &[Value]) -> Result<BasinResult, JobFailure> {
+pub fn assemble_basin(
+    plan: &BasinPlan,
+    parts: &[Value],
+    ctx: &JobContext,
+) -> Result<BasinResult, JobFailure> {
     let corrupt = |d: String| JobFailure::Failed {
         title: "Incomplete basin".into(),
         detail: d,
@@ -182,7 +186,9 @@ pub fn assemble_basin(plan: &BasinPlan, parts: &[Value]) -> Result<BasinResult, 
         )));
     }
     let map = ReturnMap::new(plan.params, SimOptions::with_rtol(plan.tol));
-    let b = basin_from_ends(&map, ends, &plan.x.1, &plan.y.1, &plan.opts);
+    let progress = CtxProgress(ctx);
+    let b = basin_from_ends(&map, ends, &plan.x.1, &plan.y.1, &plan.opts, &progress)
+        .map_err(|e| analysis_failure(e, ctx))?;
     Ok(result(plan, &map, b))
 }
 

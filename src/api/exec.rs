@@ -657,7 +657,7 @@ impl Executor for CoreExecutor {
         kind: JobKind,
         request: &Value,
         parts: Vec<Value>,
-        _ctx: &JobContext,
+        ctx: &JobContext,
     ) -> Result<Value, JobFailure> {
         match kind {
             JobKind::Sweep => {
@@ -672,7 +672,7 @@ impl Executor for CoreExecutor {
             }
             JobKind::Basin => {
                 let plan = basin_plan(request).map_err(stored)?;
-                serde_json::to_value(super::basin_exec::assemble_basin(&plan, &parts)?)
+                serde_json::to_value(super::basin_exec::assemble_basin(&plan, &parts, ctx)?)
                     .map_err(encoding)
             }
             other => Err(not_split(other)),
