@@ -22,17 +22,19 @@
 //! - *discovery*: from end points still moving and not yet accounted for, in grid
 //!   order, Newton on `P(z) − z` (at most [`MAX_DISCOVERY`] tries); a converged
 //!   point whose multipliers are all inside the unit circle is an attractor;
-//! - *capture*: each stable period-1 attractor `z*` with Jacobian `J` gets the
-//!   quadratic Lyapunov function `V(e) = eᵀPe` of its linearization
-//!   (`JᵀPJ − P = −I`, so `V(Je) = V(e) − |e|²`) and an estimated capture region
-//!   `V(z − z*) < c`: the largest level of the ladder `c = (r₀ 2ʲ)²` at which
-//!   every sampled point of that level and of all smaller ones moved inward under
-//!   one stride of the real map, by at least half the share the linearization
-//!   guarantees (see [`capture_region`]). V decreases along orbits inside it, so
-//!   an orbit that enters it stays and converges: a cell whose end point lies in
-//!   it is labelled with the attractor. This is an estimate from samples (as
-//!   regions of attraction are in practice), not a proof; the tests check it by
-//!   iterating captured cells to convergence.
+//! - *capture*: each stable period-1 attractor `z*` (the first [`MAX_CAPTURES`])
+//!   with Jacobian `J` gets quadratic Lyapunov functions `V(e) = eᵀPe` of its
+//!   linearization (`JᵀPJ − P = −Q`, so `V(Je) = V(e) − eᵀQe`; `Q = I` and each
+//!   coordinate weighted 100×, see [`capture_regions`]) and estimated capture
+//!   regions `V(z − z*) < c`: the largest level `c` (a ladder refined by
+//!   bisection, see [`capture_region`]) at which every sampled point of that
+//!   level and of all smaller ones tried moved inward under one stride of the
+//!   real map, by at least half the share the linearization guarantees. V
+//!   decreases along orbits inside such a set, so an orbit that enters one stays
+//!   and converges: a cell whose end point lies in any of them is labelled with
+//!   the attractor (`arrived` false: on its way). This is an estimate from
+//!   samples (as regions of attraction are in practice), not a proof; the tests
+//!   check it by iterating the labelled cells to convergence.
 
 use super::fixed_point::{jacobian, multipliers, newton, FixedPointOptions, JacobianMethod};
 use super::return_map::{MapError, ReturnMap};
@@ -477,9 +479,10 @@ fn stable_jacobian(map: &ReturnMap, z: &[f64]) -> Option<DMatrix<f64>> {
     (!m.is_empty() && m.iter().all(|m| m.modulus < 1.0)).then_some(j)
 }
 
-/// The solution `P` of the discrete Lyapunov equation `JᵀPJ − P = −I`
-/// (Kronecker form `(Jᵀ ⊗ Jᵀ − I) vec P = −vec I`), symmetric positive definite
-/// when every eigenvalue of `J` lies inside the unit circle; `None` otherwise.
+/// The solution `P` of the discrete Lyapunov equation `JᵀPJ − P = −Q`,
+/// `Q = diag(q)` (Kronecker form `(Jᵀ ⊗ Jᵀ − I) vec P = −vec Q`), symmetric
+/// positive definite when every eigenvalue of `J` lies inside the unit circle
+/// (and `q > 0`); `None` otherwise.
 pub fn lyapunov(j: &DMatrix<f64>, q: &[f64]) -> Option<DMatrix<f64>> {
     let n = j.nrows();
     let jt = j.transpose();
@@ -572,7 +575,7 @@ pub fn capture_regions(map: &ReturnMap, z: &[f64], j: &DMatrix<f64>) -> Vec<Capt
 /// The estimated capture region of the stable gait `z` with Jacobian `j` for
 /// the weighting `q` (the diagonal of `Q`): the largest level `c = r²` such that
 /// at it and at every smaller level tried — the ladder `r = CAPTURE_R0 · 2ʲ`
-/// (`j ≤ CAPTURE_DOUBLINGS`), then [`CAPTURE_BISECTIONS`] bisections (in `log r`)
+/// (`j ≤ CAPTURE_DOUBLINGS`), then `CAPTURE_BISECTIONS` (3) bisections (in `log r`)
 /// between the last level that passed and the first that failed — each sampled
 /// point `z + e` with `V(e) = r²` is admissible, does not fall in one stride, and
 /// lands at `e'` with `V(e') ≤ V(e) − DECREASE_SHARE · q_min V(e)/λ_max(P)` (the
