@@ -1226,6 +1226,7 @@ async fn basin_jobs_label_the_grid() {
         .collect();
     assert_eq!(svg.contains(">fell<"), labels.contains(&-1));
     assert_eq!(svg.contains(">undecided<"), labels.contains(&-2));
+    assert!(!svg.contains("on its way"), "every labelled cell arrived");
     // the default model (Kram's runner, multipliers of modulus 0.98): no cell
     // settles within the default 60 strides, yet its gait is found and the cells
     // on their way to it are labelled (the README's example)
@@ -1249,6 +1250,11 @@ async fn basin_jobs_label_the_grid() {
         .iter()
         .flat_map(|row| row.as_array().unwrap())
         .all(|a| a == &json!(false)));
+    // the map draws them paler, as on their way
+    let id = job["id"].as_str().unwrap();
+    let svg = ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;
+    assert_svg(&svg, &["on its way to 0", "3.069 m/s"]);
+    assert!(!svg.contains("attractor 0, period 1"), "no cell arrived");
     // a range across most of the doubles (found by schema fuzzing): every grid
     // value stays a number, so the result and its downloads stay well-formed
     let body = r#"{"x": {"field": "speed", "range": {"start": 2, "stop": 4}},

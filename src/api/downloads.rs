@@ -328,6 +328,14 @@ pub fn check_metric(y: &str) -> Result<(), ApiError> {
 const PALETTE: [&str; 8] = [
     "#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400", "#16a085", "#f39c12", "#2c3e50",
 ];
+/// [`PALETTE`] mixed half-way with white: a basin's cells on their way to an
+/// attractor (labelled by its capture region) beside those that arrived.
+const PALE: [&str; 8] = [
+    "#8fafd3", "#df9c95", "#93d6af", "#c6a1d6", "#e9a97f", "#8acfc2", "#f9cd88", "#959ea7",
+];
+
+/// A basin map's cell value for cells labelled `i` that have not arrived.
+const ON_ITS_WAY: i32 = 1 << 20;
 
 /// The two touchdown fields of a basin's axes, from its (normalized) request.
 fn basin_axes(rec: &JobRecord) -> (String, String) {
@@ -341,14 +349,13 @@ fn basin_axes(rec: &JobRecord) -> (String, String) {
 }
 
 /// A basin as a map of its cells: one colour per attractor (named by its
-/// first touchdown state and period), grey where the gait fell, pale where
-/// undecided — thesis Figures 5.8 and 5.9.
+/// first touchdown state and period), paler where a cell has not arrived but
+/// lies in the attractor's capture region (on its way), grey where the gait
+/// fell, cream where undecided — thesis Figures 5.8 and 5.9.
 fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
-    let mut categories: Vec<Category> = r
-        .attractors
-        .iter()
-        .enumerate()
-        .map(|(i, a)| Category {
+    let mut categories: Vec<Category> = Vec::new();
+    for (i, a) in r.attractors.iter().enumerate() {
+        categories.push(Category {
             value: i as i32,
             label: format!(
                 "attractor {i}, period {}",
@@ -356,8 +363,14 @@ fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
             ),
             detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
             color: PALETTE[i % PALETTE.len()],
-        })
-        .collect();
+        });
+        categories.push(Category {
+            value: ON_ITS_WAY + i as i32,
+            label: format!("on its way to {i}"),
+            detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
+            color: PALE[i % PALE.len()],
+        });
+    }
     categories.push(Category {
         value: crate::analysis::basin::FELL,
         label: "fell".into(),
@@ -370,13 +383,32 @@ fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
         detail: String::new(),
         color: "#f4efe1",
     });
+    // results stored before `arrived` existed: every labelled cell as arrived
+    let cells: Vec<Vec<i32>> = r
+        .labels
+        .iter()
+        .enumerate()
+        .map(|(iy, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(ix, &l)| {
+                    let arrived = r.arrived.get(iy).and_then(|a| a.get(ix)).copied();
+                    if l >= 0 && arrived == Some(false) {
+                        ON_ITS_WAY + l
+                    } else {
+                        l
+                    }
+                })
+                .collect()
+        })
+        .collect();
     category_map(
         &format!("basin of attraction over {xf} × {yf}"),
         &col(xf),
         &col(yf),
         &r.x,
         &r.y,
-        &r.labels,
+        &cells,
         &categories,
     )
 }
