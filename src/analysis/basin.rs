@@ -358,11 +358,22 @@ pub fn basin_from_ends(
     }
     let mut orbits = kept;
     // capture regions of the stable period-1 attractors that refined to a gait
-    // (the first MAX_CAPTURES of them)
+    // (the first MAX_CAPTURES of them) — needed only when some cell that did not
+    // fall ended away from every orbit (none do in a basin whose cells all
+    // settled: then the labels are the radius's alone and this pass is cheap)
+    let end_point = |e: &End| match e {
+        End::Fell => None,
+        End::Settled(z) | End::Moving(z) => Some(z.clone()),
+        End::Periodic(o) => o.last().cloned(),
+    };
+    let unaccounted = ends
+        .iter()
+        .filter_map(end_point)
+        .any(|z| !orbits.iter().any(|o| near(o, &z)));
     let mut captures: Vec<Vec<Capture>> = Vec::with_capacity(orbits.len());
     for (i, o) in orbits.iter().enumerate() {
         captures.push(match o.as_slice() {
-            [z] if i < MAX_CAPTURES && residual_below(map, z, REFINED_TOL) => {
+            [z] if unaccounted && i < MAX_CAPTURES && residual_below(map, z, REFINED_TOL) => {
                 go_on()?;
                 stable_jacobian(map, z).map_or_else(Vec::new, |j| capture_regions(map, z, &j))
             }
