@@ -1163,6 +1163,15 @@ async fn sweep_requests_are_validated() {
     }
 }
 
+/// The cells of a basin result's grid (`labels`, `arrived`) in grid order.
+fn grid_cells<T>(grid: &Value, cell: impl Fn(&Value) -> T) -> Vec<T> {
+    grid.as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(&cell))
+        .collect()
+}
+
 #[tokio::test]
 async fn basin_jobs_label_the_grid() {
     let app = app().await;
@@ -1218,12 +1227,7 @@ async fn basin_jobs_label_the_grid() {
             "3.0",
         ],
     );
-    let labels: Vec<i64> = r["labels"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_i64().unwrap()))
-        .collect();
+    let labels: Vec<i64> = grid_cells(&r["labels"], |v| v.as_i64().unwrap());
     assert_eq!(svg.contains(">fell<"), labels.contains(&-1));
     assert_eq!(svg.contains(">undecided<"), labels.contains(&-2));
     assert!(!svg.contains("on its way"), "every labelled cell arrived");
@@ -1236,20 +1240,12 @@ async fn basin_jobs_label_the_grid() {
     let r = &job["result"];
     assert_eq!(r["periods"], json!([1]), "{r}");
     assert!((r["attractors"][0]["speed"].as_f64().unwrap() - 3.069).abs() < 0.01);
-    let labels: Vec<i64> = r["labels"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_i64().unwrap()))
-        .collect();
+    let labels: Vec<i64> = grid_cells(&r["labels"], |v| v.as_i64().unwrap());
     assert!(labels.iter().all(|l| *l == 0 || *l == -1), "{labels:?}");
     assert!(labels.contains(&0));
     // … by its capture region: none has arrived yet
-    let arrived = r["arrived"].as_array().unwrap();
-    assert!(arrived
-        .iter()
-        .flat_map(|row| row.as_array().unwrap())
-        .all(|a| a == &json!(false)));
+    let arrived = grid_cells(&r["arrived"], |v| v.as_bool().unwrap());
+    assert!(arrived.iter().all(|a| !a), "{arrived:?}");
     // the map draws them paler, as on their way
     let id = job["id"].as_str().unwrap();
     let svg = ok_text(&app, &format!("/v1/jobs/{id}/plot.svg")).await;

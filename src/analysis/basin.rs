@@ -169,6 +169,18 @@ pub enum End {
     Fell,
 }
 
+impl End {
+    /// Where the cell's iteration ended (the last state of a periodic end);
+    /// `None` if it fell (or a periodic end holds no state).
+    fn point(&self) -> Option<&[f64]> {
+        match self {
+            End::Fell => None,
+            End::Settled(z) | End::Moving(z) => Some(z),
+            End::Periodic(o) => o.last().map(|z| &z[..]),
+        }
+    }
+}
+
 fn dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -361,15 +373,10 @@ pub fn basin_from_ends(
     // (the first MAX_CAPTURES of them) — needed only when some cell that did not
     // fall ended away from every orbit (none do in a basin whose cells all
     // settled: then the labels are the radius's alone and this pass is cheap)
-    let end_point = |e: &End| match e {
-        End::Fell => None,
-        End::Settled(z) | End::Moving(z) => Some(z.clone()),
-        End::Periodic(o) => o.last().cloned(),
-    };
     let unaccounted = ends
         .iter()
-        .filter_map(end_point)
-        .any(|z| !orbits.iter().any(|o| near(o, &z)));
+        .filter_map(End::point)
+        .any(|z| !orbits.iter().any(|o| near(o, z)));
     let mut captures: Vec<Vec<Capture>> = Vec::with_capacity(orbits.len());
     for (i, o) in orbits.iter().enumerate() {
         captures.push(match o.as_slice() {
@@ -410,13 +417,8 @@ pub fn basin_from_ends(
     }
     // (label, arrived)
     let label = |e: &End| -> (i32, bool) {
-        let z = match e {
-            End::Fell => return (FELL, false),
-            End::Settled(z) | End::Moving(z) => &z[..],
-            End::Periodic(o) => match o.last() {
-                Some(z) => &z[..],
-                None => return (UNDECIDED, false),
-            },
+        let Some(z) = e.point() else {
+            return (if *e == End::Fell { FELL } else { UNDECIDED }, false);
         };
         let within_radius = orbits
             .iter()

@@ -9,7 +9,8 @@
 //! Folds show as a sign change of the tangent's `μ` component (a real multiplier
 //! through +1); period doubling as a sign change of `det(P_z + I)` (a real
 //! multiplier through −1); either is then located between the two points by
-//! regula falsi on the arclength (each trial point corrected onto the branch),
+//! the integrator's bracketed root finder on the arclength (each trial point
+//! corrected onto the branch),
 //! not reported at the point after it. Where a branch ends (no gait, no convergence) the
 //! parameter range is scanned on in natural steps for the next branch; every
 //! scanned value without a gait is reported with its reason. The work is
@@ -22,6 +23,7 @@
 use super::fixed_point::{find_fixed_point, multipliers, FixedPointOptions, Multiplier};
 use super::return_map::{MapError, ReturnMap};
 use super::{AnalysisError, Progress, Silent};
+use crate::integrate::bracketed_root;
 use crate::model::{ParamError, Params, SimOptions, Touchdown};
 use nalgebra::DMatrix;
 
@@ -166,13 +168,13 @@ impl Ctx<'_> {
 
     /// Locates a bifurcation between the branch point `u` (tangent `t`) and the
     /// next one, at arclength `ds` along `t`, where `test` changes sign (`f0` at
-    /// `u`, `f1` at the next point): regula falsi (Illinois) on the arclength
-    /// `s ∈ (0, ds)`, each trial point `u + s t` corrected onto the branch,
-    /// until the bracket is shorter than `LOCATE_TOL · ds` or after
-    /// `LOCATE_ITER` trials. `test` gets the trial point's `[G_z G_μ]` and its
-    /// tangent (oriented along `t`). The corrected point with the smallest
-    /// `|test|` and its Jacobian; `None` if no trial point could be corrected.
-    #[allow(clippy::too_many_arguments)]
+    /// `u`, `f1` at the next point): the integrator's bracketed root finder
+    /// ([`bracketed_root`]) on the arclength `s ∈ (0, ds)`, each trial point
+    /// `u + s t` corrected onto the branch, until the bracket is shorter than
+    /// `LOCATE_TOL · ds` or after `LOCATE_ITER` trials. `test` gets the trial
+    /// point's `[G_z G_μ]` and its tangent (oriented along `t`). The corrected
+    /// point with the smallest `|test|`; `None` if no trial point could be
+    /// corrected (a failed trial ends the search).
     fn locate(
         &self,
         u: &[f64],
@@ -181,56 +183,31 @@ impl Ctx<'_> {
         f0: f64,
         f1: f64,
         test: impl Fn(&DMatrix<f64>, &[f64]) -> f64,
-    ) -> Option<(Vec<f64>, DMatrix<f64>)> {
-        let (mut a, mut fa, mut b, mut fb) = (0.0, f0, ds, f1);
-        let mut best: Option<(f64, Vec<f64>, DMatrix<f64>)> = None;
-        let mut side = 0i8;
-        for _ in 0..LOCATE_ITER {
-            if (b - a).abs() < LOCATE_TOL * ds.abs() {
-                break;
-            }
-            let mut s = (a * fb - b * fa) / (fb - fa);
-            if !(s > a.min(b) && s < a.max(b)) {
-                s = 0.5 * (a + b);
-            }
+    ) -> Option<Vec<f64>> {
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        let trial = |s: f64| -> Option<(f64, Vec<f64>)> {
             let up: Vec<f64> = u.iter().zip(t).map(|(ui, ti)| ui + s * ti).collect();
-            let Ok((x, g)) = self.correct(&up, t) else {
-                break;
-            };
-            let Ok(j) = self.jac(&x, &g) else { break };
-            let Some(mut tn) = null_vector(&j) else {
-                break;
-            };
+            let (x, g) = self.correct(&up, t).ok()?;
+            let j = self.jac(&x, &g).ok()?;
+            let mut tn = null_vector(&j)?;
             if tn.iter().zip(t).map(|(p, q)| p * q).sum::<f64>() < 0.0 {
                 tn.iter_mut().for_each(|v| *v = -*v);
             }
-            let fs = test(&j, &tn);
-            if !fs.is_finite() {
-                break;
-            }
-            if best.as_ref().is_none_or(|(fbest, _, _)| fs.abs() < *fbest) {
-                best = Some((fs.abs(), x, j));
-            }
-            if fs == 0.0 {
-                break;
-            }
-            if (fs > 0.0) == (fb > 0.0) {
-                if side == 1 {
-                    fa *= 0.5;
+            Some((test(&j, &tn), x))
+        };
+        bracketed_root(0.0, ds, f0, f1, LOCATE_TOL * ds.abs(), LOCATE_ITER, |s| {
+            match trial(s) {
+                Some((fs, x)) if fs.is_finite() => {
+                    if best.as_ref().is_none_or(|(fbest, _)| fs.abs() < *fbest) {
+                        best = Some((fs.abs(), x));
+                    }
+                    fs
                 }
-                b = s;
-                fb = fs;
-                side = 1;
-            } else {
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                a = s;
-                fa = fs;
-                side = -1;
+                // not finite: the root finder stops there
+                _ => f64::NAN,
             }
-        }
-        best.map(|(_, x, j)| (x, j))
+        });
+        best.map(|(_, x)| x)
     }
 }
 
@@ -482,10 +459,9 @@ pub fn continue_branches(
             let pt = point(&ctx, &x, &jn);
             // a bifurcation between u and x, located on the branch (else
             // reported at x)
-            let located = |found: Option<(Vec<f64>, DMatrix<f64>)>| {
-                let (value, z) = found.map_or((mu, pt.z.clone()), |(xb, _)| {
-                    (xb[n] * scale, xb[..n].to_vec())
-                });
+            let located = |found: Option<Vec<f64>>| {
+                let (value, z) =
+                    found.map_or((mu, pt.z.clone()), |xb| (xb[n] * scale, xb[..n].to_vec()));
                 Bifurcation {
                     value,
                     z,

@@ -355,19 +355,20 @@ fn basin_axes(rec: &JobRecord) -> (String, String) {
 fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
     let mut categories: Vec<Category> = Vec::new();
     for (i, a) in r.attractors.iter().enumerate() {
+        let detail = format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg);
         categories.push(Category {
             value: i as i32,
             label: format!(
                 "attractor {i}, period {}",
                 r.periods.get(i).copied().unwrap_or(1)
             ),
-            detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
+            detail: detail.clone(),
             color: PALETTE[i % PALETTE.len()],
         });
         categories.push(Category {
             value: ON_ITS_WAY + i as i32,
             label: format!("on its way to {i}"),
-            detail: format!("{:.3} m/s, {:.2}°", a.speed, a.angle_deg),
+            detail,
             color: PALE[i % PALE.len()],
         });
     }

@@ -24,7 +24,9 @@
 mod solver;
 mod tableau;
 
-pub use solver::{DenseView, Direction, IntegrateError, Method, Options, Solver, Stats};
+pub use solver::{
+    bracketed_root, DenseView, Direction, IntegrateError, Method, Options, Solver, Stats,
+};
 
 /// A first-order system `y' = f(t, y)` of fixed dimension `N`.
 pub trait OdeSystem<const N: usize> {

@@ -506,61 +506,84 @@ impl<const N: usize> Solver<N> {
         t_tol: f64,
         mut g: G,
     ) -> (f64, [f64; N]) {
-        let (mut a, mut b) = (self.t0, self.t);
-        let (mut ga, mut gb) = (g0, g1);
-        if gb == 0.0 {
-            return (b, self.y);
+        if g1 == 0.0 {
+            return (self.t, self.y);
         }
+        let (t0, t1) = (self.t0, self.t);
         let view = self.dense_view(sys);
-        let mut side = 0i8;
-        // the bracket width when it last halved, and the iterations since
-        let mut halved_at = (b - a).abs();
-        let mut since_halved = 0;
-        for _ in 0..ROOT_MAX_ITER {
-            let width = (b - a).abs();
-            let tol = (4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300)).max(t_tol);
-            if width <= tol {
-                break;
-            }
-            if width <= 0.5 * halved_at {
-                halved_at = width;
-                since_halved = 0;
-            }
-            let mut c = (a * gb - b * ga) / (gb - ga);
-            // bisect when the secant leaves the bracket, or when the bracket has
-            // not halved in ROOT_BISECT_AFTER iterations (the worst case stays
-            // that of bisection)
-            if !(c > a.min(b) && c < a.max(b)) || since_halved >= ROOT_BISECT_AFTER {
-                c = 0.5 * (a + b);
-                halved_at = width;
-                since_halved = 0;
-            } else {
-                since_halved += 1;
-            }
-            let gc = g(&view, c);
-            if gc == 0.0 || !gc.is_finite() {
-                return (c, view.state(c));
-            }
-            if (gc > 0.0) == (gb > 0.0) {
-                // c replaces b; a stays
-                if side == 1 {
-                    ga *= anderson_bjorck(gc, gb);
-                }
-                b = c;
-                gb = gc;
-                side = 1;
-            } else {
-                if side == -1 {
-                    gb *= anderson_bjorck(gc, ga);
-                }
-                a = c;
-                ga = gc;
-                side = -1;
-            }
-        }
-        // the end of the bracket on the far side of the root (g has crossed)
-        (b, view.state(b))
+        let t = bracketed_root(t0, t1, g0, g1, t_tol, ROOT_MAX_ITER, |c| g(&view, c));
+        (t, view.state(t))
     }
+}
+
+/// A zero of `g` in the bracket `[a, b]` (`g(a) = ga`, `g(b) = gb` of opposite
+/// signs, `gb ≠ 0`): regula falsi with the Anderson–Björck modification,
+/// safeguarded by bisection whenever the bracket has not halved in
+/// `ROOT_BISECT_AFTER` iterations (so the worst case stays that of bisection),
+/// until the bracket is shorter than `t_tol` or 4 ulps of its ends, or after
+/// `max_iter` evaluations. Returns the point where `g` was zero or not finite
+/// (the caller's signal to stop), else the end of the bracket on the far side
+/// of the root (where `g` has crossed). Shared by event location on the dense
+/// output ([`Solver::locate_by`]) and the location of bifurcations along a
+/// continuation branch.
+#[inline]
+pub fn bracketed_root(
+    mut a: f64,
+    mut b: f64,
+    mut ga: f64,
+    mut gb: f64,
+    t_tol: f64,
+    max_iter: usize,
+    mut g: impl FnMut(f64) -> f64,
+) -> f64 {
+    let mut side = 0i8;
+    // the bracket width when it last halved, and the iterations since
+    let mut halved_at = (b - a).abs();
+    let mut since_halved = 0;
+    for _ in 0..max_iter {
+        let width = (b - a).abs();
+        let tol = (4.0 * f64::EPSILON * a.abs().max(b.abs()).max(1e-300)).max(t_tol);
+        if width <= tol {
+            break;
+        }
+        if width <= 0.5 * halved_at {
+            halved_at = width;
+            since_halved = 0;
+        }
+        let mut c = (a * gb - b * ga) / (gb - ga);
+        // bisect when the secant leaves the bracket, or when the bracket has
+        // not halved in ROOT_BISECT_AFTER iterations (the worst case stays
+        // that of bisection)
+        if !(c > a.min(b) && c < a.max(b)) || since_halved >= ROOT_BISECT_AFTER {
+            c = 0.5 * (a + b);
+            halved_at = width;
+            since_halved = 0;
+        } else {
+            since_halved += 1;
+        }
+        let gc = g(c);
+        if gc == 0.0 || !gc.is_finite() {
+            return c;
+        }
+        if (gc > 0.0) == (gb > 0.0) {
+            // c replaces b; a stays
+            if side == 1 {
+                ga *= anderson_bjorck(gc, gb);
+            }
+            b = c;
+            gb = gc;
+            side = 1;
+        } else {
+            if side == -1 {
+                gb *= anderson_bjorck(gc, ga);
+            }
+            a = c;
+            ga = gc;
+            side = -1;
+        }
+    }
+    // the end of the bracket on the far side of the root (g has crossed)
+    b
 }
 
 /// `err^expo` for the step-size controller; DOP853's exponent is exactly 1/8,
