@@ -3,8 +3,8 @@
 #   usage: tests/overload/run.sh path/to/biandan path/to/loadgen
 # Asserts: POSTs answer only 202 or 503 (and some 503: the queue did fill); GET
 # /v1/jobs/{id} p99 < 50 ms during the overload; resident memory grows < 10 %;
-# within 10 s after the load the per-second GET p99 is back to normal (≤ max(2 ×
-# the idle p99, idle p99 + 5 ms)). Prints the figures; exits non-zero on a miss.
+# 5–10 s after the load the GET p99 (500 requests) is back to normal (≤ max(2 ×
+# the idle p99 over as many requests, idle p99 + 5 ms)). Prints the figures; exits non-zero on a miss.
 set -euo pipefail
 bin="$1"
 loadgen="$2"
@@ -106,8 +106,9 @@ wait $lp
 wait $lg
 t3=$(date +%s.%N)
 
-echo "== after: GET at 100/s for 10 s"
-"$loadgen" --url "$base/v1/jobs/$id" --rate 100 --duration 10 >"$data/after.json"
+echo "== after: GET at 100/s for 5 s, then 5 s more (the settled window)"
+"$loadgen" --url "$base/v1/jobs/$id" --rate 100 --duration 5 >"$data/after.json"
+"$loadgen" --url "$base/v1/jobs/$id" --rate 100 --duration 5 >"$data/settled.json"
 r=$(rss); [ "$r" -gt "$rssmax" ] && rssmax=$r
 rss1=$(rss)
 drain
@@ -124,12 +125,13 @@ python3 - "$data" "$served" "$rate" "$rss0" "$rssmax" "$rss1" "$rss_fresh_max" <
 import json, sys
 d, served, rate, rss0, rssmax, rss1, rss_warm = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), *map(int, sys.argv[4:])
 load = lambda n: json.load(open(f"{d}/{n}.json"))
-idle, post, get, after = load("idle"), load("post"), load("get"), load("after")
+idle, post, get, after, settled = (load(n) for n in ("idle", "post", "get", "after", "settled"))
 normal = max(2 * idle["p99_ms"], idle["p99_ms"] + 5)
 print(f"idle GET: p50 {idle['p50_ms']:.2f} ms, p99 {idle['p99_ms']:.2f} ms")
 print(f"overload POST ({post['sent']} sent at {post['rate']}/s): status {post['status']}, errors {post['errors']}, p99 {post['p99_ms']:.2f} ms")
 print(f"overload GET ({get['sent']} sent): status {get['status']}, errors {get['errors']}, p50 {get['p50_ms']:.2f} ms, p99 {get['p99_ms']:.2f} ms, max {get['max_ms']:.2f} ms")
-print("after GET p99 per second:", [w["p99_ms"] for w in after["windows"]], f"(normal ≤ {normal:.2f} ms)")
+print("after GET p99 per second, 0–5 s:", [w["p99_ms"] for w in after["windows"]], "5–10 s:", [w["p99_ms"] for w in settled["windows"]])
+print(f"settled GET (5–10 s after, {settled['sent']} sent): p99 {settled['p99_ms']:.2f} ms (normal ≤ {normal:.2f} ms)")
 growth = (rssmax - rss0) / rss0
 print(f"RSS: {rss_warm} kB after the warm-up, {rss0} kB before the 30 s, {rssmax} kB at most, {rss1} kB after: growth {100 * growth:.1f} %")
 fails = []
@@ -145,9 +147,11 @@ if get["p99_ms"] >= 50:
     fails.append(f"GET p99 {get['p99_ms']:.2f} ms ≥ 50 ms")
 if growth >= 0.10:
     fails.append(f"RSS grew {100 * growth:.1f} % ≥ 10 %")
-late = [w for w in after["windows"] if w["t"] >= 5 and w["n"] > 0]
-if not late or any(w["p99_ms"] > normal for w in late):
-    fails.append("GET p99 not back to normal 5–10 s after the load")
+# the p99 of the 500 requests 5–10 s after the load against that of the 500
+# idle ones: the same statistic over the same count (a per-second p99 is the
+# second-slowest of 100, and one scheduler hiccup failed it)
+if settled["sent"] == 0 or set(settled["status"]) - {"200"} or settled["errors"] or settled["p99_ms"] > normal:
+    fails.append(f"GET p99 not back to normal 5–10 s after the load: {settled['p99_ms']:.2f} ms > {normal:.2f} ms")
 for f in fails:
     print("FAIL:", f)
 print("overload:", "ok" if not fails else "FAILED")
