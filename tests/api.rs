@@ -1482,6 +1482,26 @@ async fn no_result_of_any_job_kind_contains_a_non_finite_number() {
         assert_eq!(j["status"], "succeeded", "{route} {body}: {j}");
         assert_all_finite(&j["result"], "result", &legit);
     }
+    // found by schema fuzzing: continuations whose range reaches the largest
+    // doubles, where `value + step` overflows. They stepped on at +∞ (then
+    // "inside" the range, whose end plus a tolerance was +∞ too) and stored
+    // 4998 gaps of value null, whose CSV and plot answered 500.
+    let extreme = [
+        r#"{"parameter": "body_mass", "range": {"start": 1.1642356178755109e-263, "stop": 1.7976931348623155e308}, "step": 1.2323999699595934e308}"#,
+        r#"{"parameter": "hip_torque.gain", "range": {"start": -2.4326072044514464e219, "stop": 1.7976931348623155e308}, "step": 1.2049212852099466e308, "period": 4, "tolerance": 6.862694903021557e-7}"#,
+    ];
+    for body in extreme {
+        let j = call(&app, waiting("/v1/continuations", body)).await.json();
+        assert_eq!(j["status"], "succeeded", "{body}: {j}");
+        assert_all_finite(&j["result"], "result", &legit);
+        let gaps = j["result"]["gaps"].as_array().unwrap();
+        assert!(gaps.len() <= 3, "{body}: {} gaps", gaps.len());
+        let id = j["id"].as_str().unwrap();
+        for tail in ["result.csv", "plot.svg", "plot.svg?y=multipliers"] {
+            let out = call(&app, get(&format!("/v1/jobs/{id}/{tail}"))).await;
+            assert_eq!(out.status, StatusCode::OK, "{body} {tail}");
+        }
+    }
 }
 
 #[tokio::test]

@@ -299,7 +299,9 @@ pub fn continue_branches(
     let (ds_min, ds_max) = (ds_nom / 64.0, ds_nom * 4.0);
     let lo = c.start.min(c.stop);
     let hi = c.start.max(c.stop);
-    let inside = |mu: f64| mu >= lo - 1e-9 * scale && mu <= hi + 1e-9 * scale;
+    // finite first: near the largest doubles `mu + step` overflows to infinity,
+    // and so may `hi + 1e-9 · scale`, which infinity would then be "inside"
+    let inside = |mu: f64| mu.is_finite() && mu >= lo - 1e-9 * scale && mu <= hi + 1e-9 * scale;
     let fp_opts = FixedPointOptions {
         tol: c.tol,
         settle_strides: if c.from_seed {
@@ -425,6 +427,13 @@ pub fn continue_branches(
                     // the branch ends here
                     let why = fail.as_ref().map_or("no_convergence".to_string(), reason);
                     let mu_end = (u[n] + ds_nom * t[n]) * scale;
+                    // where the next point would have been, or (should that
+                    // overflow) the last point's value: a gap carries a number
+                    let mu_end = if mu_end.is_finite() {
+                        mu_end
+                    } else {
+                        u[n] * scale
+                    };
                     out.gaps.push(Gap {
                         value: mu_end,
                         reason: why,
