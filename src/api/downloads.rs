@@ -283,11 +283,7 @@ pub fn csv(rec: &JobRecord) -> Result<String, ApiError> {
                         .and_then(|a| r.periods.get(a))
                         .map_or(String::new(), |k| k.to_string());
                     // empty for results stored before the field existed
-                    let arrived = r
-                        .arrived
-                        .get(iy)
-                        .and_then(|row| row.get(ix))
-                        .map_or("", |a| if *a { "1" } else { "0" });
+                    let arrived = arrived_at(&r, iy, ix).map_or("", |a| if a { "1" } else { "0" });
                     let _ = writeln!(
                         out,
                         "{},{},{label},{period},{arrived}",
@@ -328,6 +324,12 @@ pub fn check_metric(y: &str) -> Result<(), ApiError> {
 const PALETTE: [&str; 8] = [
     "#1f5fa8", "#c0392b", "#27ae60", "#8e44ad", "#d35400", "#16a085", "#f39c12", "#2c3e50",
 ];
+/// Whether basin cell `(iy, ix)` arrived at its attractor; `None` for results
+/// stored before `arrived` existed.
+fn arrived_at(r: &BasinResult, iy: usize, ix: usize) -> Option<bool> {
+    r.arrived.get(iy).and_then(|row| row.get(ix)).copied()
+}
+
 /// [`PALETTE`] mixed half-way with white: a basin's cells on their way to an
 /// attractor (labelled by its capture region) beside those that arrived.
 const PALE: [&str; 8] = [
@@ -393,8 +395,7 @@ fn basin_svg(r: &BasinResult, xf: &str, yf: &str) -> String {
             row.iter()
                 .enumerate()
                 .map(|(ix, &l)| {
-                    let arrived = r.arrived.get(iy).and_then(|a| a.get(ix)).copied();
-                    if l >= 0 && arrived == Some(false) {
+                    if l >= 0 && arrived_at(r, iy, ix) == Some(false) {
                         ON_ITS_WAY + l
                     } else {
                         l
